@@ -1,0 +1,230 @@
+use serde::{Deserialize, Serialize};
+
+use crate::Error;
+
+/// Stribeck friction of one joint, paper eq. (2):
+///
+/// ```text
+/// F(v) = (f1 + f2 · exp(−f4 |v|)) · sgn_s(v) + f3 · v
+/// ```
+///
+/// with `v` the link velocity (rad/s or m/s), `f1` the Coulomb level, `f2` the
+/// additional break-away (stiction) level, `f3` the viscous coefficient and
+/// `f4` the Stribeck decay coefficient (s/rad). The symbols follow the
+/// equation, not the paper's prose, which names f3 and f4 the other way round
+/// (see docs/paper-notes.md).
+///
+/// The sign function is regularised, `sgn_s(v) = tanh(v / v_s)` with the
+/// smoothing velocity `v_s > 0`, so that `F` is smooth and an ODE integrator
+/// keeps its order through velocity reversals. As `v_s → 0` it tends to the
+/// discontinuous model. `v_s = 0` selects the exact sign (with `sgn(0) = 0`),
+/// for algebraic use such as identification.
+///
+/// # Example
+/// ```
+/// use flexjoint_core::Stribeck;
+/// // Joint 1 of the paper: F1 = (13.04 + 1.05 e^(−24.6|v|)) sgn(v) + 12.79 v
+/// let f = Stribeck::new(13.04, 1.05, 12.79, 24.6, 1e-3)?;
+/// let v = 0.5;
+/// let exact = (13.04 + 1.05 * (-24.6f64 * v).exp()) + 12.79 * v;
+/// assert!((f.force(v) - exact).abs() < 1e-9);
+/// assert_eq!(f.force(-v), -f.force(v));
+/// # Ok::<(), flexjoint_core::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stribeck {
+    /// Coulomb level f1 (N·m or N).
+    #[serde(default)]
+    pub coulomb: f64,
+    /// Additional stiction level f2 (N·m or N).
+    #[serde(default)]
+    pub stiction: f64,
+    /// Viscous coefficient f3 (N·m·s/rad or N·s/m).
+    #[serde(default)]
+    pub viscous: f64,
+    /// Stribeck decay coefficient f4 (s/rad or s/m).
+    #[serde(default)]
+    pub stribeck: f64,
+    /// Smoothing velocity v_s of the regularised sign (rad/s or m/s).
+    #[serde(default = "Stribeck::default_smoothing")]
+    pub smoothing_velocity: f64,
+}
+
+impl Default for Stribeck {
+    fn default() -> Self {
+        Self::none()
+    }
+}
+
+impl Stribeck {
+    /// The smoothing velocity used when a file does not give one: 1e-3.
+    pub const DEFAULT_SMOOTHING: f64 = 1e-3;
+
+    fn default_smoothing() -> f64 {
+        Self::DEFAULT_SMOOTHING
+    }
+
+    /// No friction at all.
+    #[must_use]
+    pub const fn none() -> Self {
+        Self {
+            coulomb: 0.0,
+            stiction: 0.0,
+            viscous: 0.0,
+            stribeck: 0.0,
+            smoothing_velocity: Self::DEFAULT_SMOOTHING,
+        }
+    }
+
+    /// Builds and validates a friction model (arguments in the order of the
+    /// struct fields: f1, f2, f3, f4, v_s).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if any coefficient is negative or not finite.
+    pub fn new(
+        coulomb: f64,
+        stiction: f64,
+        viscous: f64,
+        stribeck: f64,
+        smoothing_velocity: f64,
+    ) -> Result<Self, Error> {
+        let f = Self {
+            coulomb,
+            stiction,
+            viscous,
+            stribeck,
+            smoothing_velocity,
+        };
+        f.validate("friction")?;
+        Ok(f)
+    }
+
+    /// Checks that every coefficient is finite and non-negative; `context`
+    /// prefixes the parameter names in the error.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending coefficient.
+    pub fn validate(&self, context: &str) -> Result<(), Error> {
+        for (name, v) in [
+            ("coulomb", self.coulomb),
+            ("stiction", self.stiction),
+            ("viscous", self.viscous),
+            ("stribeck", self.stribeck),
+            ("smoothing_velocity", self.smoothing_velocity),
+        ] {
+            Error::check_non_negative(&format!("{context}.{name}"), v)?;
+        }
+        Ok(())
+    }
+
+    /// True when every coefficient that produces a force is zero.
+    #[must_use]
+    pub fn is_zero(&self) -> bool {
+        self.coulomb == 0.0 && self.stiction == 0.0 && self.viscous == 0.0
+    }
+
+    /// The regularised sign `tanh(v / v_s)`, or the exact sign when `v_s = 0`.
+    #[inline]
+    #[must_use]
+    pub fn smooth_sign(&self, v: f64) -> f64 {
+        if self.smoothing_velocity > 0.0 {
+            (v / self.smoothing_velocity).tanh()
+        } else if v > 0.0 {
+            1.0
+        } else if v < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// Friction force or torque `F(v)` of eq. (2) with the regularised sign.
+    #[inline]
+    #[must_use]
+    pub fn force(&self, v: f64) -> f64 {
+        (self.coulomb + self.stiction * (-self.stribeck * v.abs()).exp()) * self.smooth_sign(v)
+            + self.viscous * v
+    }
+
+    /// Derivative `dF/dv`, for linearisation (Luenberger, EKF) and implicit
+    /// integration. With `v_s = 0` the sign is treated as locally constant.
+    #[must_use]
+    pub fn derivative(&self, v: f64) -> f64 {
+        let level = self.coulomb + self.stiction * (-self.stribeck * v.abs()).exp();
+        let dlevel = -self.stribeck * self.stiction * (-self.stribeck * v.abs()).exp() * v.signum();
+        let s = self.smooth_sign(v);
+        let ds = if self.smoothing_velocity > 0.0 {
+            (1.0 - s * s) / self.smoothing_velocity
+        } else {
+            0.0
+        };
+        level * ds + dlevel * s + self.viscous
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn joint1() -> Stribeck {
+        Stribeck::new(13.04, 1.05, 12.79, 24.6, 1e-3).unwrap()
+    }
+
+    #[test]
+    fn matches_equation_two_away_from_zero() {
+        let f = joint1();
+        for &v in &[0.05_f64, 0.3, 1.0, 4.0] {
+            let exact = 13.04 + 1.05 * (-24.6 * v).exp() + 12.79 * v;
+            assert!((f.force(v) - exact).abs() < 1e-9 * exact, "v = {v}");
+            assert!((f.force(-v) + exact).abs() < 1e-9 * exact);
+        }
+        assert_eq!(f.force(0.0), 0.0);
+    }
+
+    #[test]
+    fn break_away_level_is_coulomb_plus_stiction() {
+        // with a narrow smoothing band, the force just above it is f1 + f2
+        let f = Stribeck::new(13.04, 1.05, 12.79, 24.6, 1e-6).unwrap();
+        let v = 20.0 * f.smoothing_velocity;
+        assert!((f.force(v) - (13.04 + 1.05)).abs() < 2e-3, "{}", f.force(v));
+        // and far above the Stribeck decay it is the Coulomb level plus viscous
+        let v = 1.0;
+        assert!((f.force(v) - (13.04 + 12.79)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference() {
+        let f = joint1();
+        for &v in &[-1.3, -0.2, -2e-3, 5e-4, 0.01, 0.7] {
+            let h = 1e-7;
+            let fd = (f.force(v + h) - f.force(v - h)) / (2.0 * h);
+            let d = f.derivative(v);
+            assert!((fd - d).abs() < 1e-5 * d.abs().max(1.0), "v={v}: {fd} vs {d}");
+        }
+    }
+
+    #[test]
+    fn dissipates_power() {
+        let f = joint1();
+        for i in -50..=50 {
+            let v = f64::from(i) * 0.03;
+            assert!(f.force(v) * v >= 0.0);
+        }
+    }
+
+    #[test]
+    fn rejects_negative_coefficients() {
+        assert!(Stribeck::new(-1.0, 0.0, 0.0, 0.0, 1e-3).is_err());
+        assert!(Stribeck::new(1.0, 0.0, f64::INFINITY, 0.0, 1e-3).is_err());
+        assert!(Stribeck::new(1.0, 0.0, 0.0, 0.0, -1e-3).is_err());
+    }
+
+    #[test]
+    fn exact_sign_when_smoothing_is_zero() {
+        let f = Stribeck::new(2.0, 0.0, 0.0, 0.0, 0.0).unwrap();
+        assert_eq!(f.force(1e-12), 2.0);
+        assert_eq!(f.force(-1e-12), -2.0);
+        assert_eq!(f.force(0.0), 0.0);
+    }
+}
