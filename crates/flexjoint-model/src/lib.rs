@@ -1,1 +1,45 @@
+//! Rigid-body model of fixed-base kinematic trees, loaded from URDF.
+//!
+//! The link side of paper eq. (1), `M(q) q̈ + C(q, q̇) q̇ + G(q)`, comes from
+//! here. As in Pinocchio, an immutable [`Model`] describes the robot and a
+//! [`Data`] workspace, sized once, holds every intermediate result; the
+//! algorithms are free functions that write into the workspace and never
+//! allocate:
+//!
+//! | function | computes |
+//! |---|---|
+//! | [`rnea`] | `τ = M q̈ + C q̇ + G` (recursive Newton–Euler) |
+//! | [`crba`] | `M(q)` (composite rigid body) |
+//! | [`gravity`] | `G(q)` |
+//! | [`coriolis_matrix`] | `C(q, q̇)` with `Ṁ − 2C` skew-symmetric |
+//! | [`regressor`] | `Y(q, q̇, q̇_r, q̈_r)` with `Y π = M q̈_r + C q̇_r + G` |
+//! | [`base_regressor`] | `Y_B` with `Y_B β = Y π`, see [`BaseParameters`] |
+//! | [`kinetic_energy`], [`potential_energy`] | `T`, `U` with `G = ∂U/∂q` |
+//!
+//! [`Robot`] reads a robot file (URDF + flexible-joint data per joint).
 
+#![warn(missing_docs)]
+
+mod base;
+mod coriolis;
+mod crba;
+mod data;
+mod error;
+mod kinematics;
+mod model;
+mod regressor;
+mod rnea;
+mod robot;
+pub mod spatial;
+mod urdf;
+
+pub use base::{base_regressor, parameter_names, BaseParameters, SplitMix64, PARAMETER_SUFFIXES};
+pub use coriolis::coriolis_matrix;
+pub use crba::crba;
+pub use data::Data;
+pub use error::ModelError;
+pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
+pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
+pub use regressor::regressor;
+pub use rnea::{gravity, rnea};
+pub use robot::Robot;

@@ -1,0 +1,189 @@
+//! Robot files: a URDF plus the flexible-joint data of each joint.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use flexjoint_core::{JointParams, Stribeck, Transmission};
+use nalgebra::Vector3;
+use serde::Deserialize;
+
+use crate::urdf::one_line;
+use crate::{Model, ModelError};
+
+/// A robot: its rigid-body [`Model`] and one [`JointParams`] per generalized
+/// coordinate.
+///
+/// Read from a robot TOML file:
+///
+/// ```toml
+/// name = "rcmm"                   # optional, defaults to the URDF robot name
+/// urdf = "rcmm.urdf"              # relative to this file
+/// gravity = [0.0, 0.0, -9.81]     # optional, m/s² in the URDF root frame
+///
+/// [joints.q1]                     # a URDF joint name
+/// stiffness = 160.0               # K (N·m/rad or N/m); or rigid = true
+/// gear_ratio = 360.0              # N
+/// motor_inertia = 1.42e-5         # J, kg·m²
+/// motor_damping = 3.72e-5         # B, N·m·s/rad (default 0)
+/// friction = { coulomb = 13.04, stiction = 1.05, viscous = 12.79, stribeck = 24.6 }
+/// ```
+///
+/// or from a bare URDF, in which case every joint is rigid and directly
+/// driven ([`JointParams::direct_drive`]). A URDF joint without a
+/// `[joints.<name>]` table is also direct drive.
+///
+/// # Example
+/// ```no_run
+/// let robot = flexjoint_model::Robot::from_file("robots/rcmm/rcmm.toml")?;
+/// assert_eq!(robot.model.dof(), 3);
+/// # Ok::<(), flexjoint_model::ModelError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    /// Robot name.
+    pub name: String,
+    /// Rigid-body model, with the file's gravity.
+    pub model: Model,
+    /// Transmission data per joint, in generalized-coordinate order.
+    pub joints: Vec<JointParams>,
+    /// The file it was read from.
+    pub source: PathBuf,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotToml {
+    name: Option<String>,
+    urdf: PathBuf,
+    gravity: Option<[f64; 3]>,
+    #[serde(default)]
+    joints: BTreeMap<String, JointToml>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JointToml {
+    stiffness: Option<f64>,
+    #[serde(default)]
+    rigid: bool,
+    gear_ratio: f64,
+    motor_inertia: f64,
+    #[serde(default)]
+    motor_damping: f64,
+    #[serde(default)]
+    friction: Stribeck,
+}
+
+/// Renders a TOML error as one line with its line and column.
+pub(crate) fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let msg = one_line(e.message());
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {col}: {msg}")
+        }
+        None => msg,
+    }
+}
+
+impl Robot {
+    /// Reads a robot TOML file, or a URDF file (by the `.urdf` extension,
+    /// or content starting with `<`).
+    ///
+    /// # Errors
+    /// [`ModelError`] naming the file and element: unreadable file,
+    /// malformed TOML or URDF, unknown keys, flexible parameters for a joint
+    /// the URDF does not have (or a fixed one), non-positive K, N or J.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        let is_urdf = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
+            || text.trim_start().starts_with('<');
+        if is_urdf {
+            let model = Model::from_urdf_str(&text, &shown)?;
+            return Ok(Self {
+                name: model.name().to_owned(),
+                joints: vec![JointParams::direct_drive(); model.dof()],
+                model,
+                source: path.to_path_buf(),
+            });
+        }
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parses robot TOML text; `path` is where it came from (relative URDF
+    /// paths are resolved against its directory).
+    ///
+    /// # Errors
+    /// As [`Robot::from_file`].
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ModelError> {
+        let shown = path.display().to_string();
+        let file: RobotToml = toml::from_str(text).map_err(|e| ModelError::Parse {
+            path: shown.clone(),
+            message: toml_error(text, &e),
+        })?;
+        let urdf_path = path.parent().unwrap_or(Path::new("")).join(&file.urdf);
+        let mut model = Model::from_urdf_file(&urdf_path)?;
+        if let Some(g) = file.gravity {
+            if g.iter().any(|x| !x.is_finite()) {
+                return Err(ModelError::invalid(&shown, "gravity", format!("{g:?} is not finite")));
+            }
+            model.set_gravity(Vector3::new(g[0], g[1], g[2]));
+        }
+        let mut joints = vec![JointParams::direct_drive(); model.dof()];
+        for (name, j) in &file.joints {
+            let el = format!("joints.{name}");
+            let Some(i) = model.joint_index(name) else {
+                let known: Vec<&str> = model.joint_names().collect();
+                return Err(ModelError::invalid(
+                    &shown,
+                    el,
+                    format!(
+                        "no moving joint '{name}' in {} (moving joints: {})",
+                        urdf_path.display(),
+                        known.join(", ")
+                    ),
+                ));
+            };
+            let transmission = match (j.rigid, j.stiffness) {
+                (true, None) => Transmission::Rigid,
+                (false, Some(k)) => Transmission::Elastic { stiffness: k },
+                (true, Some(_)) => {
+                    return Err(ModelError::invalid(&shown, el, "give either stiffness or rigid = true, not both"))
+                }
+                (false, None) => {
+                    return Err(ModelError::invalid(&shown, el, "stiffness is missing (or set rigid = true)"))
+                }
+            };
+            let p = JointParams {
+                transmission,
+                gear_ratio: j.gear_ratio,
+                motor_inertia: j.motor_inertia,
+                motor_damping: j.motor_damping,
+                friction: j.friction,
+            };
+            p.validate(name).map_err(|e| {
+                // core messages start with "joint <name>: "; keep the rest
+                let msg = e.to_string();
+                let msg = msg
+                    .strip_prefix(&format!("joint {name}: "))
+                    .unwrap_or(&msg)
+                    .to_owned();
+                ModelError::invalid(&shown, el.clone(), msg)
+            })?;
+            joints[i] = p;
+        }
+        Ok(Self {
+            name: file.name.unwrap_or_else(|| model.name().to_owned()),
+            model,
+            joints,
+            source: path.to_path_buf(),
+        })
+    }
+}

@@ -1,0 +1,317 @@
+//! Loading a [`Model`] from URDF with urdf-rs.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::model::{check_inertia, Body, JointKind, JointLimits};
+use crate::spatial::{rpy_matrix, RigidInertia};
+use crate::{Model, ModelError};
+
+impl Model {
+    /// Loads a fixed-base kinematic tree from a URDF file.
+    ///
+    /// See [`Model::from_urdf_str`] for what is accepted.
+    ///
+    /// # Errors
+    /// [`ModelError::Io`] when the file cannot be read, otherwise as
+    /// [`Model::from_urdf_str`].
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let shown = path.display().to_string();
+        let xml = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        Self::from_urdf_str(&xml, &shown)
+    }
+
+    /// Builds a model from URDF text; `source` names it in errors (a file
+    /// name).
+    ///
+    /// Accepted: `revolute`, `continuous`, `prismatic` and `fixed` joints in
+    /// a tree with one root link and any branching; joint origins with `xyz`
+    /// and `rpy`; any non-zero axis (normalised); `<inertial>` with origin,
+    /// mass and full inertia tensor. Links attached by fixed joints are
+    /// merged into the moving body they hang from (links fixed to the root
+    /// are part of the base and carry no dynamics). Generalized coordinates
+    /// are numbered depth-first from the root, children in file order.
+    ///
+    /// # Errors
+    /// [`ModelError::Parse`] for malformed XML, [`ModelError::Invalid`] for
+    /// floating/planar/spherical joints, a zero axis, missing links, a link
+    /// with two parents, a kinematic cycle or several roots, a moving body
+    /// without positive mass, or an inertia that is not positive definite or
+    /// violates the triangle inequality.
+    pub fn from_urdf_str(xml: &str, source: &str) -> Result<Self, ModelError> {
+        let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Parse {
+            path: source.to_owned(),
+            message: format!("malformed URDF: {}", one_line(&e.to_string())),
+        })?;
+        build(&robot, source)
+    }
+}
+
+/// Joins a multi-line message into one line.
+pub(crate) fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn pose(p: &urdf_rs::Pose) -> (Matrix3<f64>, Vector3<f64>) {
+    (
+        rpy_matrix(p.rpy[0], p.rpy[1], p.rpy[2]),
+        Vector3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
+    )
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// Inertia of a URDF link in the link frame, after validation.
+fn link_inertia(link: &urdf_rs::Link, path: &str) -> Result<RigidInertia, ModelError> {
+    let el = || format!("link '{}'", link.name);
+    let inl = &link.inertial;
+    let m = inl.mass.value;
+    let i = &inl.inertia;
+    let raw = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
+    if !finite(&raw) || !finite(&[m]) || !finite(&inl.origin.xyz[..]) || !finite(&inl.origin.rpy[..]) {
+        return Err(ModelError::invalid(path, el(), "inertial has a non-finite value"));
+    }
+    if m < 0.0 {
+        return Err(ModelError::invalid(path, el(), format!("negative mass {m} kg")));
+    }
+    if m == 0.0 {
+        if raw.iter().any(|x| *x != 0.0) {
+            return Err(ModelError::invalid(path, el(), "mass 0 kg with a non-zero inertia tensor"));
+        }
+        return Ok(RigidInertia::zero());
+    }
+    let i_in = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    check_inertia(m, &i_in).map_err(|msg| ModelError::invalid(path, el(), msg))?;
+    let (r, c) = pose(&inl.origin);
+    let i_c = r * i_in * r.transpose();
+    Ok(RigidInertia::from_com(m, &c, &i_c))
+}
+
+fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
+    if robot.links.is_empty() {
+        return Err(ModelError::invalid(path, format!("robot '{}'", robot.name), "no <link> elements"));
+    }
+    let mut link_index = HashMap::new();
+    for (k, l) in robot.links.iter().enumerate() {
+        if link_index.insert(l.name.as_str(), k).is_some() {
+            return Err(ModelError::invalid(path, format!("link '{}'", l.name), "declared twice"));
+        }
+    }
+    let mut joint_names = HashMap::new();
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    for (k, j) in robot.joints.iter().enumerate() {
+        let el = format!("joint '{}'", j.name);
+        if joint_names.insert(j.name.as_str(), k).is_some() {
+            return Err(ModelError::invalid(path, el, "declared twice"));
+        }
+        match j.joint_type {
+            urdf_rs::JointType::Revolute
+            | urdf_rs::JointType::Continuous
+            | urdf_rs::JointType::Prismatic
+            | urdf_rs::JointType::Fixed => {}
+            ref other => {
+                return Err(ModelError::invalid(
+                    path,
+                    el,
+                    format!(
+                        "unsupported joint type '{}' (supported: revolute, continuous, prismatic, fixed; the base is fixed)",
+                        format!("{other:?}").to_lowercase()
+                    ),
+                ))
+            }
+        }
+        let parent = *link_index.get(j.parent.link.as_str()).ok_or_else(|| {
+            ModelError::invalid(path, el.clone(), format!("parent link '{}' does not exist", j.parent.link))
+        })?;
+        let child = *link_index.get(j.child.link.as_str()).ok_or_else(|| {
+            ModelError::invalid(path, el.clone(), format!("child link '{}' does not exist", j.child.link))
+        })?;
+        if let Some(prev) = parent_joint[child] {
+            return Err(ModelError::invalid(
+                path,
+                el,
+                format!(
+                    "link '{}' is already the child of joint '{}' (a link has one parent; closed loops are not supported)",
+                    j.child.link, robot.joints[prev].name
+                ),
+            ));
+        }
+        if !finite(&j.origin.xyz[..]) || !finite(&j.origin.rpy[..]) || !finite(&j.axis.xyz[..]) {
+            return Err(ModelError::invalid(path, el, "origin or axis has a non-finite value"));
+        }
+        parent_joint[child] = Some(k);
+        children[parent].push(k);
+    }
+    let roots: Vec<usize> = (0..robot.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+    if roots.is_empty() {
+        return Err(ModelError::invalid(
+            path,
+            format!("robot '{}'", robot.name),
+            "kinematic cycle: every link is the child of a joint, so there is no root link",
+        ));
+    }
+    if roots.len() > 1 {
+        let names: Vec<&str> = roots.iter().map(|&l| robot.links[l].name.as_str()).collect();
+        return Err(ModelError::invalid(
+            path,
+            format!("robot '{}'", robot.name),
+            format!("several root links ({}): the links must form one tree", names.join(", ")),
+        ));
+    }
+    // Depth-first traversal. Each visited link knows the moving body it is
+    // rigidly attached to (None = the fixed base) and its pose in that body.
+    let mut bodies: Vec<Body> = Vec::new();
+    let mut visited = vec![false; robot.links.len()];
+    // stack of (link, joint that leads to it, frame of the joint's parent link)
+    let root_frame = Frame {
+        body: None,
+        rot: Matrix3::identity(),
+        pos: Vector3::zeros(),
+    };
+    let mut stack: Vec<(usize, Option<usize>, Frame)> = vec![(roots[0], None, root_frame)];
+    while let Some((l, via, parent)) = stack.pop() {
+        visited[l] = true;
+        let frame = match via {
+            None => parent,
+            Some(k) => joint_frame(&robot.joints[k], &parent, &mut bodies, path)?,
+        };
+        let inertia = link_inertia(&robot.links[l], path)?;
+        if let Some(b) = frame.body {
+            let merged = inertia.transformed(&frame.rot, &frame.pos);
+            bodies[b].inertia = bodies[b].inertia.add(&merged);
+        }
+        // push children in reverse so that they are visited in file order
+        for &k in children[l].iter().rev() {
+            let child = link_index[robot.joints[k].child.link.as_str()];
+            stack.push((
+                child,
+                Some(k),
+                Frame {
+                    body: frame.body,
+                    rot: frame.rot,
+                    pos: frame.pos,
+                },
+            ));
+        }
+    }
+    if let Some(l) = visited.iter().position(|v| !v) {
+        return Err(ModelError::invalid(
+            path,
+            format!("link '{}'", robot.links[l].name),
+            "not reachable from the root link: kinematic cycle",
+        ));
+    }
+    for b in &bodies {
+        if b.inertia.mass <= 0.0 {
+            return Err(ModelError::invalid(
+                path,
+                format!("link '{}'", b.link),
+                format!(
+                    "missing or non-positive mass (moved by joint '{}'; a moving body needs an <inertial> with mass > 0)",
+                    b.joint
+                ),
+            ));
+        }
+    }
+    let mut model = Model::new(robot.name.clone(), bodies).map_err(|e| match e {
+        ModelError::Invalid { element, message, .. } => ModelError::Invalid {
+            path: path.to_owned(),
+            element,
+            message,
+        },
+        other => other,
+    })?;
+    model.set_gravity(Vector3::new(0.0, 0.0, -crate::model::STANDARD_GRAVITY));
+    Ok(model)
+}
+
+/// Where a link sits: the moving body it is rigidly attached to (`None` for
+/// the fixed base) and its pose in that body's frame.
+struct Frame {
+    body: Option<usize>,
+    rot: Matrix3<f64>,
+    pos: Vector3<f64>,
+}
+
+/// The frame of joint `j`'s child link. A fixed joint composes its origin
+/// with the parent's frame; a moving joint creates a new body whose joint
+/// placement is that composition.
+fn joint_frame(
+    j: &urdf_rs::Joint,
+    parent: &Frame,
+    bodies: &mut Vec<Body>,
+    path: &str,
+) -> Result<Frame, ModelError> {
+    let (e, r) = pose(&j.origin);
+    let rot = parent.rot * e;
+    let pos = parent.pos + parent.rot * r;
+    let kind = match j.joint_type {
+        urdf_rs::JointType::Fixed => {
+            return Ok(Frame {
+                body: parent.body,
+                rot,
+                pos,
+            })
+        }
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        _ => JointKind::Revolute,
+    };
+    let el = || format!("joint '{}'", j.name);
+    let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+    let n = axis.norm();
+    if n < 1e-12 {
+        return Err(ModelError::invalid(path, el(), "axis is zero (0 0 0)"));
+    }
+    let mut limits = JointLimits {
+        velocity: positive_or_inf(j.limit.velocity),
+        effort: positive_or_inf(j.limit.effort),
+        ..JointLimits::default()
+    };
+    if j.joint_type != urdf_rs::JointType::Continuous {
+        let (lo, hi) = (j.limit.lower, j.limit.upper);
+        if !(lo == 0.0 && hi == 0.0) {
+            if lo > hi {
+                return Err(ModelError::invalid(
+                    path,
+                    el(),
+                    format!("limit lower {lo} is above upper {hi}"),
+                ));
+            }
+            limits.lower = lo;
+            limits.upper = hi;
+        }
+    }
+    bodies.push(Body {
+        joint: j.name.clone(),
+        link: j.child.link.clone(),
+        kind,
+        parent: parent.body,
+        placement_rotation: rot,
+        placement_translation: pos,
+        axis: axis / n,
+        inertia: RigidInertia::zero(),
+        limits,
+    });
+    Ok(Frame {
+        body: Some(bodies.len() - 1),
+        rot: Matrix3::identity(),
+        pos: Vector3::zeros(),
+    })
+}
+
+fn positive_or_inf(x: f64) -> f64 {
+    if x.is_finite() && x > 0.0 {
+        x
+    } else {
+        f64::INFINITY
+    }
+}
