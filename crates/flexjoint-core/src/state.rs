@@ -81,6 +81,13 @@ impl Measurement {
         }
     }
 
+    /// Copies `other` into `self` without allocating (lengths must match).
+    pub fn copy_from(&mut self, other: &Measurement) {
+        self.t = other.t;
+        self.q.copy_from(&other.q);
+        self.theta.copy_from(&other.theta);
+    }
+
     /// Ideal measurement of a state: the exact positions.
     pub fn set_from_state(&mut self, t: f64, state: &FlexState) {
         self.t = t;
@@ -117,6 +124,15 @@ impl Estimate {
             thetad: DVector::zeros(dof),
             sigma: DVector::zeros(dof),
         }
+    }
+
+    /// Copies `other` into `self` without allocating (lengths must match).
+    pub fn copy_from(&mut self, other: &Estimate) {
+        self.q.copy_from(&other.q);
+        self.qd.copy_from(&other.qd);
+        self.theta.copy_from(&other.theta);
+        self.thetad.copy_from(&other.thetad);
+        self.sigma.copy_from(&other.sigma);
     }
 
     /// Sets the estimate to a state, with σ̂ = 0 (what a perfect observer, or

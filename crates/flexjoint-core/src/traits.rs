@@ -108,7 +108,7 @@ pub trait Plant {
 ///         self.est.theta.copy_from(&y.theta);
 ///         self.est.qd.fill(0.0);
 ///         self.est.thetad.fill(0.0);
-///         self.prev.clone_from(y);
+///         self.prev.copy_from(y);
 ///     }
 ///     fn update(&mut self, y: &Measurement, _tau: &DVector<f64>, dt: f64) {
 ///         for i in 0..y.q.len() {
@@ -117,7 +117,7 @@ pub trait Plant {
 ///         }
 ///         self.est.q.copy_from(&y.q);
 ///         self.est.theta.copy_from(&y.theta);
-///         self.prev.clone_from(y);
+///         self.prev.copy_from(y);
 ///     }
 ///     fn estimate(&self) -> &Estimate { &self.est }
 /// }

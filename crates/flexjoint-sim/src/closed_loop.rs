@@ -1,0 +1,266 @@
+//! The sampled-data closed loop.
+
+use flexjoint_core::{
+    ControlInput, Controller, Estimate, FlexState, Measurement, Observer, Plant, ReferenceSample,
+    Trajectory,
+};
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+
+use crate::sensors::{Actuators, Sensors};
+use crate::SimError;
+
+/// State bounds beyond which a run is declared diverged.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bounds {
+    /// Largest |q| (rad or m).
+    #[serde(default = "Bounds::default_q")]
+    pub max_abs_q: f64,
+    /// Largest |q̇| (rad/s or m/s).
+    #[serde(default = "Bounds::default_qd")]
+    pub max_abs_q_dot: f64,
+    /// Largest |θ̇| (rad/s).
+    #[serde(default = "Bounds::default_thetad")]
+    pub max_abs_theta_dot: f64,
+    /// Largest |θ/N − q| (rad or m).
+    #[serde(default = "Bounds::default_deflection")]
+    pub max_abs_deflection: f64,
+}
+
+impl Bounds {
+    fn default_q() -> f64 {
+        100.0
+    }
+    fn default_qd() -> f64 {
+        1e3
+    }
+    fn default_thetad() -> f64 {
+        1e5
+    }
+    fn default_deflection() -> f64 {
+        10.0
+    }
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Self {
+            max_abs_q: Self::default_q(),
+            max_abs_q_dot: Self::default_qd(),
+            max_abs_theta_dot: Self::default_thetad(),
+            max_abs_deflection: Self::default_deflection(),
+        }
+    }
+}
+
+/// Timing of a sampled-data run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopConfig {
+    /// Control period `T_s`, s.
+    pub control_period: f64,
+    /// Simulated duration, s.
+    pub duration: f64,
+    /// Divergence bounds.
+    pub bounds: Bounds,
+}
+
+impl LoopConfig {
+    /// Number of control periods, `round(duration / T_s)`.
+    #[must_use]
+    pub fn periods(&self) -> usize {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = (self.duration / self.control_period).round() as usize;
+        n
+    }
+}
+
+/// What the loop reports at each control sample `t_k = k T_s`.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// Sample index k.
+    pub k: usize,
+    /// Time t_k, s.
+    pub t: f64,
+    /// True plant state at t_k.
+    pub state: &'a FlexState,
+    /// Reference at t_k.
+    pub reference: &'a ReferenceSample,
+    /// Sensor readings at t_k.
+    pub measurement: &'a Measurement,
+    /// Estimate used by the controller at t_k.
+    pub estimate: &'a Estimate,
+    /// Torque applied over `[t_k, t_k+1)`, after actuator limits.
+    pub tau: &'a DVector<f64>,
+    /// True when an actuator limit changed the command.
+    pub limited: bool,
+}
+
+/// Receives every sample of a run (a trace writer, a metrics accumulator).
+pub trait Recorder {
+    /// Called once per control sample, before the plant is advanced.
+    fn record(&mut self, sample: &Sample<'_>);
+}
+
+impl<F: FnMut(&Sample<'_>)> Recorder for F {
+    fn record(&mut self, sample: &Sample<'_>) {
+        self(sample);
+    }
+}
+
+/// The components of one closed loop.
+pub struct ClosedLoop<'a> {
+    /// The simulated robot.
+    pub plant: &'a mut dyn Plant,
+    /// Encoders.
+    pub sensors: &'a mut Sensors,
+    /// State observer; `None` feeds the controller the exact plant state
+    /// (an idealisation for tests and baselines).
+    pub observer: Option<&'a mut dyn Observer>,
+    /// Controller.
+    pub controller: &'a mut dyn Controller,
+    /// Reference.
+    pub trajectory: &'a dyn Trajectory,
+    /// Torque and velocity limits.
+    pub actuators: &'a Actuators,
+    /// Joint names, for error messages.
+    pub joint_names: &'a [String],
+}
+
+impl ClosedLoop<'_> {
+    /// Runs the loop from the plant's current state for `cfg.duration`.
+    ///
+    /// At each sample `k`: the sensors read the plant at `t_k`; the observer
+    /// is reset with the first reading and afterwards updated with the
+    /// reading and the torque held over the previous period; the trajectory
+    /// is sampled; the controller computes the command, which the actuator
+    /// limits clip; the sample is recorded; then the plant integrates over
+    /// `[t_k, t_k + T_s]` with that torque held (zero-order hold). The last
+    /// sample, at `t_N = N T_s`, is recorded without a further step.
+    ///
+    /// A run is deterministic: the same components, seed and settings give
+    /// bit-identical samples.
+    ///
+    /// # Errors
+    /// [`SimError::Diverged`] when the state is not finite or leaves
+    /// `cfg.bounds` (naming time, joint, quantity and value), or errors of
+    /// the plant. Every sample before the failure has been recorded.
+    pub fn run(&mut self, cfg: &LoopConfig, recorder: &mut dyn Recorder) -> Result<usize, SimError> {
+        let n = self.plant.dof();
+        if !(cfg.control_period.is_finite() && cfg.control_period > 0.0) {
+            return Err(SimError::Config(format!(
+                "control period {} s must be a finite positive number",
+                cfg.control_period
+            )));
+        }
+        if !(cfg.duration.is_finite() && cfg.duration >= 0.0) {
+            return Err(SimError::Config(format!("duration {} s must be finite and >= 0", cfg.duration)));
+        }
+        let dt = cfg.control_period;
+        let periods = cfg.periods();
+        let mut y = Measurement::zeros(n);
+        let mut own_estimate = Estimate::zeros(n);
+        let mut r = ReferenceSample::zeros(n);
+        let mut tau = DVector::zeros(n);
+        let mut tau_prev = DVector::zeros(n);
+        self.sensors.reset();
+        let t_start = self.plant.time();
+        for k in 0..=periods {
+            #[allow(clippy::cast_precision_loss)]
+            let t = t_start + k as f64 * dt;
+            check_bounds(self.plant.state(), t, cfg, self.joint_names)?;
+            self.sensors.measure(t, self.plant.state(), &mut y);
+            let estimate: &Estimate = match self.observer.as_deref_mut() {
+                Some(obs) => {
+                    if k == 0 {
+                        obs.reset(&y);
+                    } else {
+                        obs.update(&y, &tau_prev, dt);
+                    }
+                    obs.estimate()
+                }
+                None => {
+                    own_estimate.set_from_state(self.plant.state());
+                    &own_estimate
+                }
+            };
+            self.trajectory.sample(t, &mut r);
+            self.controller
+                .compute(&ControlInput::new(t, dt, &r, estimate, &y), &mut tau);
+            for i in 0..n {
+                if !tau[i].is_finite() {
+                    return Err(SimError::Diverged {
+                        time: t,
+                        joint: name(self.joint_names, i),
+                        quantity: "tau".to_owned(),
+                        value: tau[i],
+                        bound: " (controller output)".to_owned(),
+                    });
+                }
+            }
+            let limited = self.actuators.apply(&self.plant.state().thetad, &mut tau);
+            recorder.record(&Sample {
+                k,
+                t,
+                state: self.plant.state(),
+                reference: &r,
+                measurement: &y,
+                estimate,
+                tau: &tau,
+                limited,
+            });
+            if k == periods {
+                break;
+            }
+            self.plant.step(&tau, dt).map_err(|e| match e {
+                flexjoint_core::Error::Diverged {
+                    time,
+                    joint,
+                    quantity,
+                    value,
+                } => SimError::Diverged {
+                    time,
+                    joint,
+                    quantity,
+                    value,
+                    bound: String::new(),
+                },
+                other => SimError::Component(other),
+            })?;
+            tau_prev.copy_from(&tau);
+        }
+        Ok(periods + 1)
+    }
+}
+
+fn name(names: &[String], i: usize) -> String {
+    names.get(i).cloned().unwrap_or_else(|| i.to_string())
+}
+
+fn check_bounds(s: &FlexState, t: f64, cfg: &LoopConfig, names: &[String]) -> Result<(), SimError> {
+    let b = &cfg.bounds;
+    for i in 0..s.dof() {
+        let checks = [
+            ("q", s.q[i], b.max_abs_q, "max_abs_q"),
+            ("q_dot", s.qd[i], b.max_abs_q_dot, "max_abs_q_dot"),
+            ("theta", s.theta[i], f64::INFINITY, ""),
+            ("theta_dot", s.thetad[i], b.max_abs_theta_dot, "max_abs_theta_dot"),
+        ];
+        for (quantity, v, lim, key) in checks {
+            if !v.is_finite() || v.abs() > lim {
+                return Err(SimError::Diverged {
+                    time: t,
+                    joint: name(names, i),
+                    quantity: quantity.to_owned(),
+                    value: v,
+                    bound: if v.is_finite() {
+                        format!(" (beyond bounds.{key} = {lim})")
+                    } else {
+                        String::new()
+                    },
+                });
+            }
+        }
+    }
+    Ok(())
+}

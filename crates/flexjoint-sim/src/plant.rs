@@ -1,0 +1,384 @@
+//! The native flexible-joint plant, paper eq. (1).
+
+use flexjoint_core::{Error, FlexState, JointParams, Plant, Transmission};
+use flexjoint_model::{crba, kinetic_energy, potential_energy, rnea, Data, Model, Robot};
+use nalgebra::{DMatrix, DVector};
+
+use crate::integrator::{Integrator, IntegratorConfig, OdeSystem};
+use crate::linalg::cholesky_solve_in_place;
+use crate::SimError;
+
+/// The right-hand side of the flexible-joint model, with its workspace.
+///
+/// For an elastic joint `i` (paper eq. 1, Spong 1987):
+///
+/// ```text
+/// link:   [M(q) q̈]_i = K_i (θ_i/N_i − q_i) − F_i(q̇_i) − [C(q,q̇) q̇ + G(q)]_i + d_i
+/// motor:  J_i θ̈_i    = τ_i + w_i − B_i θ̇_i − K_i (θ_i/N_i − q_i) / N_i
+/// ```
+///
+/// and for a rigid joint (`θ_i = N_i q_i`), the motor equation multiplied by
+/// `N_i` is added to the link equation:
+///
+/// ```text
+/// [M(q) q̈]_i + N_i² J_i q̈_i = N_i (τ_i + w_i) − N_i² B_i q̇_i − F_i(q̇_i) − [C q̇ + G]_i + d_i
+/// ```
+///
+/// `d` is an external link-side torque and `w` a motor-side disturbance
+/// torque (both zero unless set, for observer tests). Two more states
+/// integrate the input power `Σ (τ_i + w_i) θ̇_i + d_i q̇_i` and the
+/// dissipated power `Σ F_i(q̇_i) q̇_i + B_i θ̇_i²`, so that the energy balance
+/// can be checked to integrator accuracy.
+#[derive(Debug, Clone)]
+pub struct FlexibleDynamics {
+    model: Model,
+    data: Data,
+    joints: Vec<JointParams>,
+    tau: DVector<f64>,
+    link_disturbance: DVector<f64>,
+    motor_disturbance: DVector<f64>,
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    zero: DVector<f64>,
+    m: DMatrix<f64>,
+    rhs: DVector<f64>,
+}
+
+impl FlexibleDynamics {
+    fn n(&self) -> usize {
+        self.model.dof()
+    }
+}
+
+impl OdeSystem for FlexibleDynamics {
+    fn derivative(&mut self, t: f64, x: &DVector<f64>, dx: &mut DVector<f64>) -> Result<(), SimError> {
+        let n = self.n();
+        self.q.copy_from(&x.rows(0, n));
+        self.qd.copy_from(&x.rows(n, n));
+        let bias = rnea(&self.model, &mut self.data, &self.q, &self.qd, &self.zero)?;
+        for i in 0..n {
+            self.rhs[i] = -bias[i];
+        }
+        let m = crba(&self.model, &mut self.data, &self.q)?;
+        self.m.copy_from(m);
+        let mut p_in = 0.0;
+        let mut p_diss = 0.0;
+        for (i, jp) in self.joints.iter().enumerate() {
+            let (q, qd) = (x[i], x[n + i]);
+            let (th, thd) = (x[2 * n + i], x[3 * n + i]);
+            let f = jp.friction.force(qd);
+            let u = self.tau[i] + self.motor_disturbance[i];
+            let d = self.link_disturbance[i];
+            self.rhs[i] += d - f;
+            p_diss += f * qd;
+            p_in += d * qd;
+            match jp.transmission {
+                Transmission::Elastic { stiffness } => {
+                    let tk = stiffness * (th / jp.gear_ratio - q);
+                    self.rhs[i] += tk;
+                    dx[3 * n + i] = (u - jp.motor_damping * thd - tk / jp.gear_ratio) / jp.motor_inertia;
+                    p_in += u * thd;
+                    p_diss += jp.motor_damping * thd * thd;
+                }
+                Transmission::Rigid => {
+                    let nn = jp.gear_ratio;
+                    self.m[(i, i)] += nn * nn * jp.motor_inertia;
+                    self.rhs[i] += nn * u - nn * nn * jp.motor_damping * qd;
+                    p_in += u * nn * qd;
+                    p_diss += jp.motor_damping * nn * nn * qd * qd;
+                }
+            }
+        }
+        if !cholesky_solve_in_place(&mut self.m, &mut self.rhs) {
+            return Err(SimError::Singular { time: t });
+        }
+        for (i, jp) in self.joints.iter().enumerate() {
+            dx[i] = x[n + i];
+            dx[n + i] = self.rhs[i];
+            dx[2 * n + i] = x[3 * n + i];
+            if !jp.is_elastic() {
+                dx[3 * n + i] = jp.gear_ratio * self.rhs[i];
+            }
+        }
+        dx[4 * n] = p_in;
+        dx[4 * n + 1] = p_diss;
+        Ok(())
+    }
+}
+
+/// Energy of the flexible-joint robot, J.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Energy {
+    /// Link kinetic energy ½ q̇ᵀ M q̇.
+    pub link_kinetic: f64,
+    /// Motor kinetic energy ½ Σ J θ̇².
+    pub motor_kinetic: f64,
+    /// Spring energy ½ Σ K (θ/N − q)².
+    pub spring: f64,
+    /// Gravitational potential energy U(q).
+    pub gravity: f64,
+}
+
+impl Energy {
+    /// Sum of all parts.
+    #[must_use]
+    pub fn total(&self) -> f64 {
+        self.link_kinetic + self.motor_kinetic + self.spring + self.gravity
+    }
+}
+
+/// The native plant: paper eq. (1) on a rigid model from URDF, integrated
+/// by an [`Integrator`] between control samples (zero-order hold on τ).
+///
+/// # Example
+/// ```no_run
+/// use flexjoint_core::{FlexState, Plant};
+/// use flexjoint_model::Robot;
+/// use flexjoint_sim::{IntegratorConfig, NativePlant};
+/// let robot = Robot::from_file("robots/rcmm/rcmm.toml")?;
+/// let mut plant = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-4 })?;
+/// let tau = nalgebra::DVector::zeros(plant.dof());
+/// plant.step(&tau, 1e-3)?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct NativePlant {
+    sys: FlexibleDynamics,
+    integrator: Integrator,
+    x: DVector<f64>,
+    state: FlexState,
+    t: f64,
+    names: Vec<String>,
+}
+
+impl NativePlant {
+    /// A plant for `robot`, at rest at `q = 0`, `θ = 0`.
+    ///
+    /// # Errors
+    /// [`SimError::Config`] for invalid integrator settings or joint data.
+    pub fn new(robot: &Robot, integrator: IntegratorConfig) -> Result<Self, SimError> {
+        Self::from_parts(robot.model.clone(), robot.joints.clone(), integrator)
+    }
+
+    /// A plant from a model and per-joint data.
+    ///
+    /// # Errors
+    /// [`SimError::Config`] for invalid integrator settings, a wrong number
+    /// of joint entries or invalid joint data.
+    pub fn from_parts(model: Model, joints: Vec<JointParams>, integrator: IntegratorConfig) -> Result<Self, SimError> {
+        let n = model.dof();
+        if joints.len() != n {
+            return Err(SimError::Config(format!(
+                "joint parameters: expected {n} entries, got {}",
+                joints.len()
+            )));
+        }
+        let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
+        for (p, name) in joints.iter().zip(&names) {
+            p.validate(name).map_err(|e| SimError::Config(e.to_string()))?;
+        }
+        let data = Data::new(&model);
+        let sys = FlexibleDynamics {
+            model,
+            data,
+            joints,
+            tau: DVector::zeros(n),
+            link_disturbance: DVector::zeros(n),
+            motor_disturbance: DVector::zeros(n),
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+            zero: DVector::zeros(n),
+            m: DMatrix::zeros(n, n),
+            rhs: DVector::zeros(n),
+        };
+        Ok(Self {
+            sys,
+            integrator: Integrator::new(integrator, 4 * n + 2)?,
+            x: DVector::zeros(4 * n + 2),
+            state: FlexState::zeros(n),
+            t: 0.0,
+            names,
+        })
+    }
+
+    /// The rigid-body model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.sys.model
+    }
+
+    /// Joint data.
+    #[must_use]
+    pub fn joints(&self) -> &[JointParams] {
+        &self.sys.joints
+    }
+
+    /// Joint names.
+    #[must_use]
+    pub fn joint_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The integrator and its statistics.
+    #[must_use]
+    pub fn integrator(&self) -> &Integrator {
+        &self.integrator
+    }
+
+    /// Sets a constant external link-side torque `d` (N·m; N for a
+    /// prismatic joint), held until changed.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a wrong length.
+    pub fn set_link_disturbance(&mut self, d: &DVector<f64>) -> Result<(), Error> {
+        Error::check_len("link disturbance", self.dof(), d.len())?;
+        self.sys.link_disturbance.copy_from(d);
+        Ok(())
+    }
+
+    /// Sets a constant motor-side disturbance torque `w` (N·m).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a wrong length.
+    pub fn set_motor_disturbance(&mut self, w: &DVector<f64>) -> Result<(), Error> {
+        Error::check_len("motor disturbance", self.dof(), w.len())?;
+        self.sys.motor_disturbance.copy_from(w);
+        Ok(())
+    }
+
+    /// Energy of the current state.
+    ///
+    /// # Errors
+    /// Model errors (not expected).
+    pub fn energy(&mut self) -> Result<Energy, SimError> {
+        let s = &self.state;
+        let sys = &mut self.sys;
+        let link_kinetic = kinetic_energy(&sys.model, &mut sys.data, &s.q, &s.qd)?;
+        let gravity = potential_energy(&sys.model, &mut sys.data, &s.q)?;
+        let mut motor_kinetic = 0.0;
+        let mut spring = 0.0;
+        for (i, jp) in sys.joints.iter().enumerate() {
+            motor_kinetic += 0.5 * jp.motor_inertia * s.thetad[i] * s.thetad[i];
+            if let Some(k) = jp.stiffness() {
+                let d = jp.deflection(s.q[i], s.theta[i]);
+                spring += 0.5 * k * d * d;
+            }
+        }
+        Ok(Energy {
+            link_kinetic,
+            motor_kinetic,
+            spring,
+            gravity,
+        })
+    }
+
+    /// Work done on the robot since the last reset by the motor torques and
+    /// disturbances, J.
+    #[must_use]
+    pub fn work_in(&self) -> f64 {
+        self.x[4 * self.dof()]
+    }
+
+    /// Energy dissipated since the last reset by friction and motor damping, J.
+    #[must_use]
+    pub fn dissipated(&self) -> f64 {
+        self.x[4 * self.dof() + 1]
+    }
+
+    /// Copies the packed integrator state into the public state.
+    fn unpack(&mut self) {
+        let n = self.dof();
+        self.state.q.copy_from(&self.x.rows(0, n));
+        self.state.qd.copy_from(&self.x.rows(n, n));
+        self.state.theta.copy_from(&self.x.rows(2 * n, n));
+        self.state.thetad.copy_from(&self.x.rows(3 * n, n));
+    }
+
+    /// Checks that every state component is finite.
+    fn check_finite(&self) -> Result<(), SimError> {
+        let n = self.dof();
+        for (block, quantity) in ["q", "q_dot", "theta", "theta_dot"].iter().enumerate() {
+            for i in 0..n {
+                let v = self.x[block * n + i];
+                if !v.is_finite() {
+                    return Err(SimError::Diverged {
+                        time: self.t,
+                        joint: self.names[i].clone(),
+                        quantity: (*quantity).to_owned(),
+                        value: v,
+                        bound: String::new(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Plant for NativePlant {
+    fn dof(&self) -> usize {
+        self.sys.model.dof()
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &FlexState {
+        &self.state
+    }
+
+    /// Sets the state (for rigid joints `θ = N q`, `θ̇ = N q̇` is enforced),
+    /// zeroes the energy accounts and the time.
+    fn reset(&mut self, initial: &FlexState) -> Result<(), Error> {
+        let n = self.dof();
+        initial.check_dof(n)?;
+        for i in 0..n {
+            let jp = &self.sys.joints[i];
+            self.x[i] = initial.q[i];
+            self.x[n + i] = initial.qd[i];
+            if jp.is_elastic() {
+                self.x[2 * n + i] = initial.theta[i];
+                self.x[3 * n + i] = initial.thetad[i];
+            } else {
+                self.x[2 * n + i] = jp.gear_ratio * initial.q[i];
+                self.x[3 * n + i] = jp.gear_ratio * initial.qd[i];
+            }
+        }
+        self.x[4 * n] = 0.0;
+        self.x[4 * n + 1] = 0.0;
+        self.t = 0.0;
+        self.integrator.reset();
+        self.unpack();
+        if let Err(e) = self.check_finite() {
+            return Err(e.into());
+        }
+        Ok(())
+    }
+
+    fn step(&mut self, tau: &DVector<f64>, dt: f64) -> Result<(), Error> {
+        Error::check_len("torque", self.dof(), tau.len())?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "dt".to_owned(),
+                value: dt,
+                reason: "must be a finite positive number".to_owned(),
+            });
+        }
+        self.sys.tau.copy_from(tau);
+        self.integrator
+            .advance(&mut self.sys, self.t, &mut self.x, dt)
+            .map_err(Error::from)?;
+        self.t += dt;
+        let n = self.dof();
+        for i in 0..n {
+            let jp = &self.sys.joints[i];
+            if !jp.is_elastic() {
+                self.x[2 * n + i] = jp.gear_ratio * self.x[i];
+                self.x[3 * n + i] = jp.gear_ratio * self.x[n + i];
+            }
+        }
+        self.unpack();
+        self.check_finite().map_err(Error::from)
+    }
+}
