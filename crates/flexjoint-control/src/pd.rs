@@ -1,0 +1,175 @@
+use flexjoint_core::{ControlInput, Controller, Error, JointParams, Transmission};
+use flexjoint_model::{gravity, rnea, Data, Model};
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+
+/// Set-point or tracking form of [`PdGravity`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PdMode {
+    /// Regulation to `q_d(t)` treated as constant: gravity compensation at
+    /// the reference, no feed-forward (Tomei 1991).
+    SetPoint,
+    /// Adds the rigid inverse dynamics of the reference and the motor
+    /// inertia and damping as feed-forward.
+    Tracking,
+}
+
+/// Motor-side PD with gravity compensation for elastic joints
+/// (P. Tomei, "A simple PD controller for robots with elastic joints",
+/// IEEE TAC 36(10), 1991), written in this project's conventions.
+///
+/// With the link torque the reference needs,
+/// `τ_L = G(q_d)` (set-point) or `τ_L = M(q_d) q̈_d + C(q_d, q̇_d) q̇_d + G(q_d) + F(q̇_d)`
+/// (tracking), the motor reference winds the spring to deliver it,
+/// `θ_d,i = N_i (q_d,i + τ_L,i / K_i)` (rigid joints: `θ_d,i = N_i q_d,i`), and
+///
+/// ```text
+/// τ_i = k_p,i (θ_d,i − θ̂_i) + k_d,i (θ̇_d,i − θ̂̇_i) + τ_L,i / N_i  [+ J_i θ̈_d,i + B_i θ̇_d,i]
+/// ```
+///
+/// with `θ̇_d = N q̇_d`, `θ̈_d = N q̈_d` and the bracket only in tracking mode.
+/// Gains are motor-side (N·m/rad, N·m·s/rad); the link-side equivalents
+/// are `N² k_p`, `N² k_d`.
+///
+/// Stability (set-point, Tomei 1991): the closed loop has the unique,
+/// globally asymptotically stable equilibrium `q = q_d` when `k_p, k_d > 0`
+/// and the smallest eigenvalue of the link-side stiffness of the
+/// spring–PD chain, `min_i K_i N_i² k_p,i / (K_i + N_i² k_p,i)`, exceeds
+/// `α = max_q ‖∂G/∂q‖₂` (the gravity gradient bound). A rigid joint only
+/// needs `N_i² k_p,i > α`.
+#[derive(Debug, Clone)]
+pub struct PdGravity {
+    model: Model,
+    data: Data,
+    joints: Vec<JointParams>,
+    kp: DVector<f64>,
+    kd: DVector<f64>,
+    mode: PdMode,
+}
+
+impl PdGravity {
+    /// A controller using `model` and `joints` (the controller's possibly
+    /// inexact view of the robot) with motor-side gains `kp`, `kd`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for gains or joints of the wrong length,
+    /// [`Error::InvalidParameter`] for a gain that is not positive.
+    pub fn new(
+        model: Model,
+        joints: Vec<JointParams>,
+        kp: DVector<f64>,
+        kd: DVector<f64>,
+        mode: PdMode,
+    ) -> Result<Self, Error> {
+        let n = model.dof();
+        Error::check_len("controller joints", n, joints.len())?;
+        Error::check_len("controller.kp", n, kp.len())?;
+        Error::check_len("controller.kd", n, kd.len())?;
+        for i in 0..n {
+            Error::check_positive(&format!("controller.kp[{i}]"), kp[i])?;
+            Error::check_positive(&format!("controller.kd[{i}]"), kd[i])?;
+        }
+        let data = Data::new(&model);
+        Ok(Self {
+            model,
+            data,
+            joints,
+            kp,
+            kd,
+            mode,
+        })
+    }
+
+    /// Motor-side proportional gains.
+    #[must_use]
+    pub fn kp(&self) -> &DVector<f64> {
+        &self.kp
+    }
+
+    /// Motor-side derivative gains.
+    #[must_use]
+    pub fn kd(&self) -> &DVector<f64> {
+        &self.kd
+    }
+
+    /// The controller's model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The controller's joint data.
+    #[must_use]
+    pub fn joints(&self) -> &[JointParams] {
+        &self.joints
+    }
+
+    /// Set-point or tracking.
+    #[must_use]
+    pub fn mode(&self) -> PdMode {
+        self.mode
+    }
+
+    /// The smallest link-side stiffness of the spring–PD chain,
+    /// `min_i K_i N_i² k_p,i / (K_i + N_i² k_p,i)` (rigid joints: `N_i² k_p,i`),
+    /// to compare with the gravity gradient bound (see the type docs).
+    #[must_use]
+    pub fn chain_stiffness(&self) -> f64 {
+        self.joints
+            .iter()
+            .zip(self.kp.iter())
+            .map(|(j, kp)| {
+                let kpl = j.gear_ratio * j.gear_ratio * kp;
+                match j.transmission {
+                    Transmission::Elastic { stiffness } => stiffness * kpl / (stiffness + kpl),
+                    Transmission::Rigid => kpl,
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+impl Controller for PdGravity {
+    fn dof(&self) -> usize {
+        self.model.dof()
+    }
+
+    fn reset(&mut self) {}
+
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
+        let r = input.reference;
+        let e = input.estimate;
+        let tracking = self.mode == PdMode::Tracking;
+        let link = if tracking {
+            rnea(&self.model, &mut self.data, &r.q, &r.qd, &r.qdd)
+        } else {
+            gravity(&self.model, &mut self.data, &r.q)
+        };
+        let Ok(link) = link else {
+            tau.fill(f64::NAN);
+            return;
+        };
+        for (i, j) in self.joints.iter().enumerate() {
+            let nn = j.gear_ratio;
+            let mut tl = link[i];
+            if tracking {
+                tl += j.friction.force(r.qd[i]);
+            }
+            let theta_d = match j.transmission {
+                Transmission::Elastic { stiffness } => nn * (r.q[i] + tl / stiffness),
+                Transmission::Rigid => nn * r.q[i],
+            };
+            let (thd_d, thdd_d) = if tracking {
+                (nn * r.qd[i], nn * r.qdd[i])
+            } else {
+                (0.0, 0.0)
+            };
+            let mut u = self.kp[i] * (theta_d - e.theta[i]) + self.kd[i] * (thd_d - e.thetad[i]) + tl / nn;
+            if tracking {
+                u += j.motor_inertia * thdd_d + j.motor_damping * thd_d;
+            }
+            tau[i] = u;
+        }
+    }
+}
