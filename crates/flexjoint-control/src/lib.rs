@@ -11,5 +11,5 @@
 mod open_loop;
 mod pd;
 
-pub use open_loop::TorqueProfile;
+pub use open_loop::{ModelFeedforward, TorqueProfile};
 pub use pd::{PdGravity, PdMode};

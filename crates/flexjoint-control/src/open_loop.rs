@@ -1,10 +1,59 @@
-use flexjoint_core::{ControlInput, Controller};
+use flexjoint_core::{ControlInput, Controller, JointParams};
+use flexjoint_model::{gravity, Data, Model};
 use nalgebra::DVector;
+
+/// Gravity and friction feed-forward from a (possibly inexact) model, as
+/// the paper applies before its observer and controller (Fig. 4): the motor
+/// torque `(Ĝ(q̂) + F̂(q̂̇)) / N` that holds the link against the modelled
+/// gravity and friction through the reducer.
+#[derive(Debug, Clone)]
+pub struct ModelFeedforward {
+    model: Model,
+    data: Data,
+    joints: Vec<JointParams>,
+    /// Feed gravity forward.
+    pub gravity: bool,
+    /// Feed friction forward.
+    pub friction: bool,
+}
+
+impl ModelFeedforward {
+    /// Feed-forward from `model` and `joints`.
+    #[must_use]
+    pub fn new(model: Model, joints: Vec<JointParams>, gravity: bool, friction: bool) -> Self {
+        let data = Data::new(&model);
+        Self {
+            model,
+            data,
+            joints,
+            gravity,
+            friction,
+        }
+    }
+
+    /// Adds `(Ĝ(q) + F̂(q̇)) / N` to `tau`.
+    pub fn add_to(&mut self, q: &DVector<f64>, qd: &DVector<f64>, tau: &mut DVector<f64>) {
+        if self.gravity {
+            if let Ok(g) = gravity(&self.model, &mut self.data, q) {
+                for (i, j) in self.joints.iter().enumerate() {
+                    tau[i] += g[i] / j.gear_ratio;
+                }
+            }
+        }
+        if self.friction {
+            for (i, j) in self.joints.iter().enumerate() {
+                tau[i] += j.friction.force(qd[i]) / j.gear_ratio;
+            }
+        }
+    }
+}
 
 /// Open-loop motor torque `τ_i(t) = offset_i + amplitude_i · sin(ω_i t + phase_i)`
 /// (N·m), independent of the measurements. The paper's estimation
-/// experiment excites joints 1 and 2 this way.
-#[derive(Debug, Clone, PartialEq)]
+/// experiment excites joints 1 and 2 this way. An optional
+/// [`ModelFeedforward`] adds the modelled gravity and friction torques at
+/// the estimated state.
+#[derive(Debug, Clone)]
 pub struct TorqueProfile {
     /// Amplitude per joint, N·m.
     pub amplitude: DVector<f64>,
@@ -14,6 +63,8 @@ pub struct TorqueProfile {
     pub phase: DVector<f64>,
     /// Constant part per joint, N·m.
     pub offset: DVector<f64>,
+    /// Model-based feed-forward added to the profile.
+    pub feedforward: Option<ModelFeedforward>,
 }
 
 impl Controller for TorqueProfile {
@@ -26,6 +77,9 @@ impl Controller for TorqueProfile {
     fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
         for i in 0..self.dof() {
             tau[i] = self.offset[i] + self.amplitude[i] * (self.omega[i] * input.t + self.phase[i]).sin();
+        }
+        if let Some(ff) = self.feedforward.as_mut() {
+            ff.add_to(&input.estimate.q, &input.estimate.qd, tau);
         }
     }
 }

@@ -1,0 +1,54 @@
+//! Scenario files: a TOML description of a run (robot, plant, integrator,
+//! trajectory, controller, observer, sensors, actuator limits, model
+//! mismatch, metrics window), the components built from it, the run, and
+//! its outputs (trace.csv, summary.json, plots).
+
+#![warn(missing_docs)]
+
+mod build;
+mod config;
+mod per_joint;
+mod run;
+mod summary;
+mod trace;
+
+pub use build::{build, mismatched, reset, Built};
+pub use config::{
+    ActuatorConfig, ControllerConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig, PlantKind,
+    Scenario, TrajectoryConfig,
+};
+pub use per_joint::PerJoint;
+pub use run::{run, summary, write_outputs, RunOutput};
+pub use summary::{Metrics, ObserverMetrics, Stats};
+pub use trace::{Trace, QUANTITIES};
+
+/// Errors of scenario handling.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// Invalid input: a file, key or value (exit code 2 in the CLI).
+    #[error("{0}")]
+    Input(String),
+    /// An output could not be written.
+    #[error("{0}")]
+    Output(String),
+}
+
+/// Joins a multi-line message into one line.
+pub(crate) fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// A TOML error as one line with its line and column.
+pub(crate) fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
+    let msg = one_line(e.message());
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {col}: {msg}")
+        }
+        None => msg,
+    }
+}

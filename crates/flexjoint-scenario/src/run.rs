@@ -1,0 +1,152 @@
+//! Running a built scenario and writing its outputs.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
+use serde_json::json;
+
+use crate::build::{reset, Built};
+use crate::summary::Metrics;
+use crate::trace::Trace;
+use crate::ScenarioError;
+
+/// The result of a run: the trace (complete, or up to a failure), the
+/// metrics and the error that stopped it, if any.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// Every recorded sample.
+    pub trace: Trace,
+    /// Metrics over the scenario's window.
+    pub metrics: Metrics,
+    /// Why the run stopped early.
+    pub error: Option<SimError>,
+    /// Wall-clock time of the loop, s.
+    pub wall_time_s: f64,
+}
+
+impl RunOutput {
+    /// Simulated time covered by the trace, s.
+    #[must_use]
+    pub fn simulated_s(&self) -> f64 {
+        self.trace.t.last().copied().unwrap_or(0.0) - self.trace.t.first().copied().unwrap_or(0.0)
+    }
+}
+
+struct WithProgress<'a> {
+    trace: &'a mut Trace,
+    every: usize,
+    total: usize,
+    progress: &'a mut dyn FnMut(f64),
+}
+
+impl Recorder for WithProgress<'_> {
+    fn record(&mut self, s: &Sample<'_>) {
+        self.trace.record(s);
+        if s.k % self.every == 0 {
+            #[allow(clippy::cast_precision_loss)]
+            (self.progress)(s.k as f64 / self.total as f64);
+        }
+    }
+}
+
+/// Runs `built` from its initial state. `progress` is called with the
+/// completed fraction about a hundred times.
+///
+/// # Errors
+/// [`ScenarioError::Input`] if the initial state is rejected; simulation
+/// failures are returned inside [`RunOutput::error`] with the trace so far.
+pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, ScenarioError> {
+    reset(built)?;
+    let total = built.loop_config.periods() + 1;
+    let mut trace = Trace::new(&built.robot.model, &built.robot.joints, built.observer.is_some(), total);
+    let start = Instant::now();
+    let result = {
+        let mut rec = WithProgress {
+            trace: &mut trace,
+            every: (total / 100).max(1),
+            total,
+            progress,
+        };
+        let mut cl = ClosedLoop {
+            plant: &mut built.plant,
+            sensors: &mut built.sensors,
+            observer: built.observer.as_mut().map(|o| &mut **o as &mut dyn flexjoint_core::Observer),
+            controller: built.controller.as_mut(),
+            trajectory: built.trajectory.as_ref(),
+            actuators: &built.actuators,
+            joint_names: &built.joint_names,
+        };
+        cl.run(&built.loop_config, &mut rec)
+    };
+    let wall_time_s = start.elapsed().as_secs_f64();
+    let metrics = Metrics::compute(&trace, built.scenario.metrics.after_s);
+    Ok(RunOutput {
+        trace,
+        metrics,
+        error: result.err(),
+        wall_time_s,
+    })
+}
+
+/// The summary.json content.
+#[must_use]
+pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_json::Value {
+    let simulated = out.simulated_s();
+    let stats = built.plant.integrator().stats();
+    let m = &out.metrics;
+    let mut v = json!({
+        "scenario": scenario_file,
+        "name": built.scenario.name,
+        "robot": built.robot.name,
+        "status": if out.error.is_none() { "completed" } else { "failed" },
+        "error": out.error.as_ref().map(ToString::to_string),
+        "duration_s": built.scenario.duration,
+        "simulated_s": simulated,
+        "control_rate_hz": built.scenario.control_rate_hz,
+        "samples": out.trace.len(),
+        "wall_time_s": out.wall_time_s,
+        "realtime_factor": if out.wall_time_s > 0.0 { simulated / out.wall_time_s } else { f64::INFINITY },
+        "joints": built.joint_names,
+        "metrics_after_s": m.after_s,
+        "tracking": { "rms": m.tracking.rms, "max_abs": m.tracking.max_abs },
+        "deflection": { "rms": m.deflection.rms, "max_abs": m.deflection.max_abs },
+        "deflection_rate": { "rms": m.deflection_rate.rms, "max_abs": m.deflection_rate.max_abs },
+        "torque": { "rms": m.torque.rms, "max_abs": m.torque.max_abs },
+        "integrator": {
+            "config": built.scenario.integrator,
+            "steps": stats.steps,
+            "rejected": stats.rejected,
+            "evaluations": stats.evaluations,
+        },
+    });
+    if let Some(o) = &m.observer {
+        v["observer"] = json!({
+            "kind": built.scenario.observer,
+            "position_rms": o.position_rms,
+            "velocity_rms": o.velocity_rms,
+        });
+    }
+    v
+}
+
+/// Writes `trace.csv` and `summary.json` into `dir` (created if needed) and
+/// returns the paths written.
+///
+/// # Errors
+/// [`ScenarioError::Output`] naming the file that could not be written.
+pub fn write_outputs(dir: &Path, built: &Built, out: &RunOutput, scenario_file: &str) -> Result<Vec<PathBuf>, ScenarioError> {
+    let werr = |p: &Path, e: &dyn std::fmt::Display| ScenarioError::Output(format!("{}: cannot write: {e}", p.display()));
+    std::fs::create_dir_all(dir).map_err(|e| werr(dir, &e))?;
+    let csv = dir.join("trace.csv");
+    {
+        let f = std::fs::File::create(&csv).map_err(|e| werr(&csv, &e))?;
+        let mut w = std::io::BufWriter::new(f);
+        out.trace.write_csv(&mut w).map_err(|e| werr(&csv, &e))?;
+        std::io::Write::flush(&mut w).map_err(|e| werr(&csv, &e))?;
+    }
+    let js = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary(built, out, scenario_file)).map_err(|e| werr(&js, &e))?;
+    std::fs::write(&js, text + "\n").map_err(|e| werr(&js, &e))?;
+    Ok(vec![csv, js])
+}

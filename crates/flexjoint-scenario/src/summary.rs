@@ -1,0 +1,88 @@
+//! Metrics of a run, written as summary.json.
+
+use serde::Serialize;
+
+use crate::trace::Trace;
+
+/// RMS and largest absolute value per joint.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stats {
+    /// Root mean square per joint.
+    pub rms: Vec<f64>,
+    /// Largest absolute value per joint.
+    pub max_abs: Vec<f64>,
+}
+
+/// Statistics of `f(k)` for samples `k` in the window, per joint.
+fn stats(trace: &Trace, first: usize, f: impl Fn(usize, usize) -> f64) -> Stats {
+    let n = trace.joint_names().len();
+    let mut rms = vec![0.0; n];
+    let mut max_abs = vec![0.0_f64; n];
+    let count = trace.len().saturating_sub(first);
+    for j in 0..n {
+        let mut s2 = 0.0;
+        for k in first..trace.len() {
+            let v = f(j, k);
+            s2 += v * v;
+            max_abs[j] = max_abs[j].max(v.abs());
+        }
+        #[allow(clippy::cast_precision_loss)]
+        if count > 0 {
+            rms[j] = (s2 / count as f64).sqrt();
+        }
+    }
+    Stats { rms, max_abs }
+}
+
+/// Observer estimation errors over the window.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObserverMetrics {
+    /// RMS of q̂ − q per joint.
+    pub position_rms: Vec<f64>,
+    /// RMS of q̂̇ − q̇ per joint.
+    pub velocity_rms: Vec<f64>,
+}
+
+/// Metrics over the samples with `t ≥ after_s`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Start of the window, s.
+    pub after_s: f64,
+    /// Samples in the window.
+    pub samples: usize,
+    /// Link position error q − q_d.
+    pub tracking: Stats,
+    /// Deflection θ/N − q.
+    pub deflection: Stats,
+    /// Deflection rate θ̇/N − q̇ (vibration).
+    pub deflection_rate: Stats,
+    /// Motor torque.
+    pub torque: Stats,
+    /// Estimation errors, when an observer runs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observer: Option<ObserverMetrics>,
+}
+
+impl Metrics {
+    /// Computes the metrics of `trace` over `t ≥ after_s`.
+    #[must_use]
+    pub fn compute(trace: &Trace, after_s: f64) -> Self {
+        let first = trace.t.iter().position(|&t| t >= after_s - 1e-12).unwrap_or(trace.len());
+        let col = |name: &str, j: usize| trace.column(name, j).unwrap_or(&[]);
+        let diff = |a: &'static str, b: &'static str| move |j: usize, k: usize| col(a, j)[k] - col(b, j)[k];
+        let one = |a: &'static str| move |j: usize, k: usize| col(a, j)[k];
+        let observer = trace.has_observer().then(|| ObserverMetrics {
+            position_rms: stats(trace, first, diff("q_hat", "q")).rms,
+            velocity_rms: stats(trace, first, diff("q_dot_hat", "q_dot")).rms,
+        });
+        Self {
+            after_s,
+            samples: trace.len().saturating_sub(first),
+            tracking: stats(trace, first, diff("q", "q_d")),
+            deflection: stats(trace, first, one("deflection")),
+            deflection_rate: stats(trace, first, one("deflection_rate")),
+            torque: stats(trace, first, one("tau")),
+            observer,
+        }
+    }
+}

@@ -1,0 +1,159 @@
+//! Recording a run, one row per control sample.
+
+use std::io::Write;
+
+use flexjoint_core::JointParams;
+use flexjoint_model::{JointKind, Model};
+use flexjoint_sim::{Recorder, Sample};
+
+/// Per-joint quantities of the trace, in column order, with their unit for
+/// a revolute and a prismatic joint.
+pub const QUANTITIES: [(&str, &str, &str); 14] = [
+    ("q", "rad", "m"),
+    ("q_d", "rad", "m"),
+    ("q_dot", "rad/s", "m/s"),
+    ("q_d_dot", "rad/s", "m/s"),
+    ("theta", "rad", "rad"),
+    ("theta_dot", "rad/s", "rad/s"),
+    ("tau", "N·m", "N·m"),
+    ("deflection", "rad", "m"),
+    ("deflection_rate", "rad/s", "m/s"),
+    ("q_hat", "rad", "m"),
+    ("q_dot_hat", "rad/s", "m/s"),
+    ("theta_hat", "rad", "rad"),
+    ("theta_dot_hat", "rad/s", "rad/s"),
+    ("sigma_hat", "N·m", "N·m"),
+];
+
+/// Index of the first observer column in [`QUANTITIES`].
+const OBSERVER_FIRST: usize = 9;
+
+/// An in-memory trace: time plus [`QUANTITIES`] per joint (the observer
+/// columns only when an observer runs). Columns are preallocated for the
+/// whole run, so recording does not allocate.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    joint_names: Vec<String>,
+    prismatic: Vec<bool>,
+    gear: Vec<f64>,
+    with_observer: bool,
+    /// Time column, s.
+    pub t: Vec<f64>,
+    /// `columns[q][j]`: quantity `q` of [`QUANTITIES`] for joint `j`.
+    pub columns: Vec<Vec<Vec<f64>>>,
+}
+
+impl Trace {
+    /// An empty trace with room for `samples` rows.
+    #[must_use]
+    pub fn new(model: &Model, joints: &[JointParams], with_observer: bool, samples: usize) -> Self {
+        let n = model.dof();
+        let nq = if with_observer { QUANTITIES.len() } else { OBSERVER_FIRST };
+        Self {
+            joint_names: model.joint_names().map(str::to_owned).collect(),
+            prismatic: model.bodies().iter().map(|b| b.kind == JointKind::Prismatic).collect(),
+            gear: joints.iter().map(|j| j.gear_ratio).collect(),
+            with_observer,
+            t: Vec::with_capacity(samples),
+            columns: (0..nq)
+                .map(|_| (0..n).map(|_| Vec::with_capacity(samples)).collect())
+                .collect(),
+        }
+    }
+
+    /// Joint names.
+    #[must_use]
+    pub fn joint_names(&self) -> &[String] {
+        &self.joint_names
+    }
+
+    /// Number of recorded samples.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True when nothing was recorded.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// True when observer columns are recorded.
+    #[must_use]
+    pub fn has_observer(&self) -> bool {
+        self.with_observer
+    }
+
+    /// The column of quantity `name` for joint `j`.
+    #[must_use]
+    pub fn column(&self, name: &str, j: usize) -> Option<&[f64]> {
+        let q = QUANTITIES.iter().position(|(n, _, _)| *n == name)?;
+        self.columns.get(q).map(|c| c[j].as_slice())
+    }
+
+    /// Unit of quantity `name` for joint `j`.
+    #[must_use]
+    pub fn unit(&self, name: &str, j: usize) -> &'static str {
+        QUANTITIES
+            .iter()
+            .find(|(n, _, _)| *n == name)
+            .map_or("", |(_, r, p)| if self.prismatic[j] { p } else { r })
+    }
+
+    /// Writes the trace as CSV: a header `t [s],q.q1 [rad],…` then one row per sample.
+    ///
+    /// # Errors
+    /// I/O errors of the writer.
+    pub fn write_csv(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let mut header = String::from("t [s]");
+        for (q, (name, _, _)) in QUANTITIES.iter().enumerate().take(self.columns.len()) {
+            let _ = q;
+            for (j, joint) in self.joint_names.iter().enumerate() {
+                header.push_str(&format!(",{name}.{joint} [{}]", self.unit(name, j)));
+            }
+        }
+        writeln!(w, "{header}")?;
+        let mut line = String::new();
+        for k in 0..self.t.len() {
+            line.clear();
+            line.push_str(&format!("{:.6}", self.t[k]));
+            for col in &self.columns {
+                for c in col {
+                    line.push_str(&format!(",{:e}", c[k]));
+                }
+            }
+            writeln!(w, "{line}")?;
+        }
+        Ok(())
+    }
+}
+
+impl Recorder for Trace {
+    fn record(&mut self, s: &Sample<'_>) {
+        self.t.push(s.t);
+        let st = s.state;
+        for j in 0..self.joint_names.len() {
+            let n = self.gear[j];
+            let vals = [
+                st.q[j],
+                s.reference.q[j],
+                st.qd[j],
+                s.reference.qd[j],
+                st.theta[j],
+                st.thetad[j],
+                s.tau[j],
+                st.theta[j] / n - st.q[j],
+                st.thetad[j] / n - st.qd[j],
+                s.estimate.q[j],
+                s.estimate.qd[j],
+                s.estimate.theta[j],
+                s.estimate.thetad[j],
+                s.estimate.sigma[j],
+            ];
+            for (q, col) in self.columns.iter_mut().enumerate() {
+                col[j].push(vals[q]);
+            }
+        }
+    }
+}
