@@ -18,6 +18,12 @@ pub fn crba<'a>(
     q: &DVector<f64>,
 ) -> Result<&'a DMatrix<f64>, ModelError> {
     forward_kinematics(model, data, q)?;
+    composite_mass_matrix(model, data);
+    Ok(&data.mass_matrix)
+}
+
+/// Mass matrix from the world inertias already in `data`.
+pub(crate) fn composite_mass_matrix(model: &Model, data: &mut Data) {
     let n = model.dof();
     data.ic.copy_from_slice(&data.iw);
     for i in (0..n).rev() {
@@ -35,5 +41,22 @@ pub fn crba<'a>(
             data.mass_matrix[(j, i)] = m;
         }
     }
-    Ok(&data.mass_matrix)
+}
+
+/// The two terms a forward-dynamics step needs, with one kinematics pass:
+/// the mass matrix `M(q)` (into [`Data::mass_matrix`]) and the bias
+/// `C(q, q̇) q̇ + G(q)` (into [`Data::tau`]); cheaper than [`crba`] and
+/// [`rnea`](crate::rnea) with `q̈ = 0` called separately.
+///
+/// # Errors
+/// [`ModelError::DimensionMismatch`] for wrongly sized inputs.
+pub fn mass_matrix_and_bias(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> Result<(), ModelError> {
+    crate::rnea::bias_forces(model, data, q, v)?;
+    composite_mass_matrix(model, data);
+    Ok(())
 }

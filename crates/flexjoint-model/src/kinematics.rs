@@ -3,7 +3,7 @@
 use nalgebra::DVector;
 
 use crate::error::check_len;
-use crate::spatial::{axis_angle, Motion};
+use crate::spatial::{parallel_axis, Motion, RigidInertia};
 use crate::{Data, JointKind, Model, ModelError};
 
 /// Places every body in the world frame for the joint positions `q` and
@@ -20,33 +20,57 @@ use crate::{Data, JointKind, Model, ModelError};
 /// [`ModelError::DimensionMismatch`] when `q` does not have `dof` entries.
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<(), ModelError> {
     check_len("q", model.dof(), q.len())?;
+    let cache = model.cache();
     for (i, b) in model.bodies().iter().enumerate() {
-        let (r_parent, p_parent) = match b.parent {
-            Some(p) => (data.rot[p], data.pos[p]),
-            None => (nalgebra::Matrix3::identity(), nalgebra::Vector3::zeros()),
-        };
-        let r_joint = r_parent * b.placement_rotation;
-        let origin = p_parent + r_parent * b.placement_translation;
-        let axis_w = r_joint * b.axis;
-        match b.kind {
+        let c = &cache[i];
+        // joint frame relative to the parent body: E·Rot(a, q) (revolute) or E
+        let (local_rot, local_pos) = match b.kind {
             JointKind::Revolute => {
-                data.rot[i] = r_joint * axis_angle(&b.axis, q[i]);
-                data.pos[i] = origin;
-                data.s[i] = Motion {
-                    w: axis_w,
-                    v: origin.cross(&axis_w),
-                };
+                let (s, co) = q[i].sin_cos();
+                (
+                    b.placement_rotation + c.ek * s + c.ek2 * (1.0 - co),
+                    b.placement_translation,
+                )
             }
-            JointKind::Prismatic => {
-                data.rot[i] = r_joint;
-                data.pos[i] = origin + axis_w * q[i];
-                data.s[i] = Motion {
-                    w: nalgebra::Vector3::zeros(),
-                    v: axis_w,
-                };
+            JointKind::Prismatic => (
+                b.placement_rotation,
+                b.placement_translation + c.axis_parent * q[i],
+            ),
+        };
+        let (rot, pos, origin, axis_w) = match b.parent {
+            Some(p) => {
+                let (rp, pp) = (data.rot[p], data.pos[p]);
+                (
+                    rp * local_rot,
+                    pp + rp * local_pos,
+                    pp + rp * b.placement_translation,
+                    rp * c.axis_parent,
+                )
             }
-        }
-        data.iw[i] = b.inertia.transformed(&data.rot[i], &data.pos[i]);
+            None => (local_rot, local_pos, b.placement_translation, c.axis_parent),
+        };
+        data.rot[i] = rot;
+        data.pos[i] = pos;
+        data.s[i] = match b.kind {
+            JointKind::Revolute => Motion {
+                w: axis_w,
+                v: origin.cross(&axis_w),
+            },
+            JointKind::Prismatic => Motion {
+                w: nalgebra::Vector3::zeros(),
+                v: axis_w,
+            },
+        };
+        // world inertia from the centre-of-mass form:
+        // c_w = p + R c, Ī_w = R I_c Rᵀ + m (|c_w|² 1 − c_w c_wᵀ)
+        let m = b.inertia.mass;
+        let cw = pos + rot * c.com;
+        let icw = rot * c.i_c * rot.transpose();
+        data.iw[i] = RigidInertia {
+            mass: m,
+            h: cw * m,
+            i_o: icw + parallel_axis(m, &cw),
+        };
     }
     Ok(())
 }

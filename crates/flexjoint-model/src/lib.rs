@@ -10,6 +10,7 @@
 //! |---|---|
 //! | [`rnea`] | `τ = M q̈ + C q̇ + G` (recursive Newton–Euler) |
 //! | [`crba`] | `M(q)` (composite rigid body) |
+//! | [`mass_matrix_and_bias`] | `M(q)` and `C q̇ + G` with one kinematics pass |
 //! | [`gravity`] | `G(q)` |
 //! | [`coriolis_matrix`] | `C(q, q̇)` with `Ṁ − 2C` skew-symmetric |
 //! | [`regressor`] | `Y(q, q̇, q̇_r, q̈_r)` with `Y π = M q̈_r + C q̇_r + G` |
@@ -35,7 +36,7 @@ mod urdf;
 
 pub use base::{base_regressor, parameter_names, BaseParameters, SplitMix64, PARAMETER_SUFFIXES};
 pub use coriolis::coriolis_matrix;
-pub use crba::crba;
+pub use crba::{crba, mass_matrix_and_bias};
 pub use data::Data;
 pub use error::ModelError;
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};

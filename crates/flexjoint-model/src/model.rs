@@ -112,6 +112,41 @@ pub struct Model {
     name: String,
     bodies: Vec<Body>,
     gravity: Vector3<f64>,
+    cache: Vec<BodyCache>,
+}
+
+/// Per-body constants of the kinematics, derived from [`Body`] once.
+///
+/// A revolute joint's rotation by Rodrigues' formula is
+/// `Rot(a, q) = 1 + sin q · [a]× + (1 − cos q) · [a]×²`, so the joint frame's
+/// contribution `E · Rot(a, q) = E + sin q · E[a]× + (1 − cos q) · E[a]×²`
+/// needs two precomputed products and no matrix product at run time.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct BodyCache {
+    /// `E [a]×`.
+    pub(crate) ek: Matrix3<f64>,
+    /// `E [a]×²`.
+    pub(crate) ek2: Matrix3<f64>,
+    /// Axis in the parent frame, `E a`.
+    pub(crate) axis_parent: Vector3<f64>,
+    /// Centre of mass in the body frame.
+    pub(crate) com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, body frame.
+    pub(crate) i_c: Matrix3<f64>,
+}
+
+impl BodyCache {
+    fn of(b: &Body) -> Self {
+        let k = b.axis.cross_matrix();
+        let e = b.placement_rotation;
+        Self {
+            ek: e * k,
+            ek2: e * k * k,
+            axis_parent: e * b.axis,
+            com: b.inertia.com(),
+            i_c: b.inertia.inertia_com(),
+        }
+    }
 }
 
 impl Model {
@@ -149,10 +184,12 @@ impl Model {
             )
             .map_err(|m| ModelError::invalid(path, format!("link '{}'", b.link), m))?;
         }
+        let cache = bodies.iter().map(BodyCache::of).collect();
         Ok(Self {
             name: name.into(),
             bodies,
             gravity: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
+            cache,
         })
     }
 
@@ -223,7 +260,13 @@ impl Model {
             check_inertia(b.inertia.mass, &b.inertia.inertia_com())
                 .map_err(|e| ModelError::invalid("<model>", format!("link '{}'", b.link), e))?;
         }
+        m.cache = m.bodies.iter().map(BodyCache::of).collect();
         Ok(m)
+    }
+
+    /// Precomputed kinematic constants of the bodies.
+    pub(crate) fn cache(&self) -> &[BodyCache] {
+        &self.cache
     }
 
     /// Iterates over the ancestors of body `i`, starting with `i` itself.

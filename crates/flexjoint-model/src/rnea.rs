@@ -44,6 +44,31 @@ pub fn rnea<'a>(
     Ok(&data.tau)
 }
 
+/// `C(q, q̇) q̇ + G(q)` into `data.tau` (RNEA with `q̈ = 0`).
+pub(crate) fn bias_forces(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> Result<(), ModelError> {
+    velocities(model, data, q, v)?;
+    let a0 = Motion {
+        w: nalgebra::Vector3::zeros(),
+        v: -model.gravity(),
+    };
+    for (i, b) in model.bodies().iter().enumerate() {
+        let ap = b.parent.map_or(a0, |p| data.a[p]);
+        let sd = data.v[i].cross_motion(&data.s[i]);
+        data.a[i] = ap.axpy(v[i], &sd);
+        let h = data.iw[i].mul_motion(&data.v[i]);
+        data.f[i] = data.iw[i]
+            .mul_motion(&data.a[i])
+            .add(&data.v[i].cross_force(&h));
+    }
+    backward(model, data);
+    Ok(())
+}
+
 /// `τ_i = S_iᵀ f_i` with the forces accumulated from the leaves.
 fn backward(model: &Model, data: &mut Data) {
     for i in (0..model.dof()).rev() {

@@ -1,7 +1,7 @@
 //! The native flexible-joint plant, paper eq. (1).
 
 use flexjoint_core::{Error, FlexState, JointParams, Plant, Transmission};
-use flexjoint_model::{crba, kinetic_energy, potential_energy, rnea, Data, Model, Robot};
+use flexjoint_model::{kinetic_energy, mass_matrix_and_bias, potential_energy, Data, Model, Robot};
 use nalgebra::{DMatrix, DVector};
 
 use crate::integrator::{Integrator, IntegratorConfig, OdeSystem};
@@ -39,7 +39,6 @@ pub struct FlexibleDynamics {
     motor_disturbance: DVector<f64>,
     q: DVector<f64>,
     qd: DVector<f64>,
-    zero: DVector<f64>,
     m: DMatrix<f64>,
     rhs: DVector<f64>,
 }
@@ -55,12 +54,12 @@ impl OdeSystem for FlexibleDynamics {
         let n = self.n();
         self.q.copy_from(&x.rows(0, n));
         self.qd.copy_from(&x.rows(n, n));
-        let bias = rnea(&self.model, &mut self.data, &self.q, &self.qd, &self.zero)?;
+        mass_matrix_and_bias(&self.model, &mut self.data, &self.q, &self.qd)?;
+        let bias = self.data.tau();
         for i in 0..n {
             self.rhs[i] = -bias[i];
         }
-        let m = crba(&self.model, &mut self.data, &self.q)?;
-        self.m.copy_from(m);
+        self.m.copy_from(self.data.mass_matrix());
         let mut p_in = 0.0;
         let mut p_diss = 0.0;
         for (i, jp) in self.joints.iter().enumerate() {
@@ -187,7 +186,6 @@ impl NativePlant {
             motor_disturbance: DVector::zeros(n),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
-            zero: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
             rhs: DVector::zeros(n),
         };
