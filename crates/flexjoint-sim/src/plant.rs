@@ -244,6 +244,36 @@ impl NativePlant {
         Ok(())
     }
 
+    /// Evaluates the right-hand side of the model at `state` with the motor
+    /// torque `tau` (the current disturbances included), without changing
+    /// the plant: `out` receives `(q̇, q̈, θ̇, θ̈)`. For linearisation and
+    /// analysis.
+    ///
+    /// # Errors
+    /// [`SimError::Component`] for wrong sizes, or [`SimError::Singular`].
+    pub fn derivative(&mut self, state: &FlexState, tau: &DVector<f64>, out: &mut FlexState) -> Result<(), SimError> {
+        let n = self.dof();
+        state.check_dof(n).map_err(SimError::Component)?;
+        out.check_dof(n).map_err(SimError::Component)?;
+        flexjoint_core::Error::check_len("torque", n, tau.len()).map_err(SimError::Component)?;
+        let mut x = DVector::zeros(4 * n + 2);
+        x.rows_mut(0, n).copy_from(&state.q);
+        x.rows_mut(n, n).copy_from(&state.qd);
+        x.rows_mut(2 * n, n).copy_from(&state.theta);
+        x.rows_mut(3 * n, n).copy_from(&state.thetad);
+        let saved = self.sys.tau.clone();
+        self.sys.tau.copy_from(tau);
+        let mut dx = DVector::zeros(4 * n + 2);
+        let r = self.sys.derivative(self.t, &x, &mut dx);
+        self.sys.tau.copy_from(&saved);
+        r?;
+        out.q.copy_from(&dx.rows(0, n));
+        out.qd.copy_from(&dx.rows(n, n));
+        out.theta.copy_from(&dx.rows(2 * n, n));
+        out.thetad.copy_from(&dx.rows(3 * n, n));
+        Ok(())
+    }
+
     /// Energy of the current state.
     ///
     /// # Errors
