@@ -43,4 +43,4 @@ pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
 pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
 pub use regressor::regressor;
 pub use rnea::{gravity, rnea};
-pub use robot::Robot;
+pub use robot::{describe_toml_error, Robot};

@@ -74,15 +74,27 @@ struct JointToml {
     friction: Stribeck,
 }
 
-/// Renders a TOML error as one line with its line and column.
-pub(crate) fn toml_error(text: &str, e: &toml::de::Error) -> String {
+/// Renders a TOML parse or schema error as one line: line, column, the
+/// text of that line (which names the key or table) and the message.
+#[must_use]
+pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
     let msg = one_line(e.message());
     match e.span() {
         Some(span) => {
-            let before = &text[..span.start.min(text.len())];
+            let start = span.start.min(text.len());
+            let before = &text[..start];
             let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!("line {line}, column {col}: {msg}")
+            let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+            let col = start - line_start + 1;
+            let src: String = text[line_start..]
+                .lines()
+                .next()
+                .unwrap_or("")
+                .trim()
+                .chars()
+                .take(60)
+                .collect();
+            format!("line {line}, column {col} (`{src}`): {msg}")
         }
         None => msg,
     }
@@ -126,7 +138,7 @@ impl Robot {
         let shown = path.display().to_string();
         let file: RobotToml = toml::from_str(text).map_err(|e| ModelError::Parse {
             path: shown.clone(),
-            message: toml_error(text, &e),
+            message: describe_toml_error(text, &e),
         })?;
         let urdf_path = path.parent().unwrap_or(Path::new("")).join(&file.urdf);
         let mut model = Model::from_urdf_file(&urdf_path)?;

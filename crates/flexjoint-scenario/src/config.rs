@@ -250,7 +250,7 @@ impl Scenario {
             toml::from_str(&merged).map_err(|e| {
                 ScenarioError::Input(format!(
                     "{source} (after --set overrides): {}",
-                    crate::one_line(e.message())
+                    crate::toml_error_line(&merged, &e)
                 ))
             })?
         };

@@ -34,21 +34,4 @@ pub enum ScenarioError {
     Output(String),
 }
 
-/// Joins a multi-line message into one line.
-pub(crate) fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
-/// A TOML error as one line with its line and column.
-pub(crate) fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
-    let msg = one_line(e.message());
-    match e.span() {
-        Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!("line {line}, column {col}: {msg}")
-        }
-        None => msg,
-    }
-}
+pub(crate) use flexjoint_model::describe_toml_error as toml_error_line;
