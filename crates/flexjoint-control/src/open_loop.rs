@@ -76,7 +76,8 @@ impl Controller for TorqueProfile {
 
     fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
         for i in 0..self.dof() {
-            tau[i] = self.offset[i] + self.amplitude[i] * (self.omega[i] * input.t + self.phase[i]).sin();
+            tau[i] = self.offset[i]
+                + self.amplitude[i] * (self.omega[i] * input.t + self.phase[i]).sin();
         }
         if let Some(ff) = self.feedforward.as_mut() {
             ff.add_to(&input.estimate.q, &input.estimate.qd, tau);

@@ -165,7 +165,8 @@ impl Controller for PdGravity {
             } else {
                 (0.0, 0.0)
             };
-            let mut u = self.kp[i] * (theta_d - e.theta[i]) + self.kd[i] * (thd_d - e.thetad[i]) + tl / nn;
+            let mut u =
+                self.kp[i] * (theta_d - e.theta[i]) + self.kd[i] * (thd_d - e.thetad[i]) + tl / nn;
             if tracking {
                 u += j.motor_inertia * thdd_d + j.motor_damping * thd_d;
             }

@@ -200,7 +200,10 @@ mod tests {
             let h = 1e-7;
             let fd = (f.force(v + h) - f.force(v - h)) / (2.0 * h);
             let d = f.derivative(v);
-            assert!((fd - d).abs() < 1e-5 * d.abs().max(1.0), "v={v}: {fd} vs {d}");
+            assert!(
+                (fd - d).abs() < 1e-5 * d.abs().max(1.0),
+                "v={v}: {fd} vs {d}"
+            );
         }
     }
 

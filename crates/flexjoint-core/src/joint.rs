@@ -112,8 +112,7 @@ impl JointParams {
     #[inline]
     #[must_use]
     pub fn spring_torque(&self, q: f64, theta: f64) -> Option<f64> {
-        self.stiffness()
-            .map(|k| k * (theta / self.gear_ratio - q))
+        self.stiffness().map(|k| k * (theta / self.gear_ratio - q))
     }
 
     /// Joint deflection `θ/N − q`.
@@ -159,11 +158,22 @@ mod tests {
     fn validation_names_joint_and_value() {
         let p = JointParams::elastic(0.0, 360.0, 1e-5, 0.0, Stribeck::none());
         let e = p.validate("q1").unwrap_err().to_string();
-        assert!(e.contains("joint q1: stiffness") && e.contains("= 0"), "{e}");
+        assert!(
+            e.contains("joint q1: stiffness") && e.contains("= 0"),
+            "{e}"
+        );
         let p = JointParams::elastic(10.0, -1.0, 1e-5, 0.0, Stribeck::none());
-        assert!(p.validate("q2").unwrap_err().to_string().contains("gear_ratio"));
+        assert!(p
+            .validate("q2")
+            .unwrap_err()
+            .to_string()
+            .contains("gear_ratio"));
         let p = JointParams::elastic(10.0, 1.0, 0.0, 0.0, Stribeck::none());
-        assert!(p.validate("q2").unwrap_err().to_string().contains("motor_inertia"));
+        assert!(p
+            .validate("q2")
+            .unwrap_err()
+            .to_string()
+            .contains("motor_inertia"));
         assert!(JointParams::direct_drive().validate("x").is_ok());
     }
 

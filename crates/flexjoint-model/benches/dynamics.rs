@@ -1,1 +1,188 @@
-fn main(){}
+//! Criterion benchmarks of the dynamics algorithms.
+//!
+//! - `arm7/*`: rnea, crba, gravity, coriolis_matrix and regressor on the
+//!   7-DoF arm of robots/arm7/arm7.urdf;
+//! - `chain_rnea/N`, `chain_crba/N`: rnea and crba on generated serial
+//!   chains of N = 3 … 30 links, to show how the cost grows with the number
+//!   of joints.
+//!
+//! Each iteration uses the next of 64 random states (q inside the joint
+//! limits, velocities and accelerations in [−2, 2]). Run with
+//! `cargo bench -p flexjoint-model --bench dynamics`; results are recorded
+//! in docs/benchmarks.md.
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use flexjoint_model::{coriolis_matrix, crba, gravity, regressor, rnea, Data, Model, SplitMix64};
+use nalgebra::DVector;
+
+/// Number of precomputed random states cycled through.
+const STATES: usize = 64;
+
+/// Chain lengths of the scaling benchmarks.
+const CHAIN_LENGTHS: [usize; 6] = [3, 5, 10, 15, 20, 30];
+
+/// Random states `(q, v, a, v_r)` for `model`.
+struct States {
+    q: Vec<DVector<f64>>,
+    v: Vec<DVector<f64>>,
+    a: Vec<DVector<f64>>,
+    vr: Vec<DVector<f64>>,
+}
+
+impl States {
+    fn new(model: &Model) -> Self {
+        let mut rng = SplitMix64(0xBE_AC_11);
+        let n = model.dof();
+        let mut s = Self {
+            q: Vec::new(),
+            v: Vec::new(),
+            a: Vec::new(),
+            vr: Vec::new(),
+        };
+        for _ in 0..STATES {
+            let q = DVector::from_iterator(
+                n,
+                model.bodies().iter().map(|b| {
+                    let lo = if b.limits.lower.is_finite() {
+                        b.limits.lower
+                    } else {
+                        -std::f64::consts::PI
+                    };
+                    let hi = if b.limits.upper.is_finite() {
+                        b.limits.upper
+                    } else {
+                        std::f64::consts::PI
+                    };
+                    rng.uniform(lo, hi)
+                }),
+            );
+            s.q.push(q);
+            s.v.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
+            s.a.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
+            s.vr.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
+        }
+        s
+    }
+}
+
+/// URDF of a serial chain of `n` revolute links, axes alternating z / y,
+/// each link 0.3 m long with 2 kg and a cylinder-like inertia.
+fn chain_urdf(n: usize) -> String {
+    let mut s = String::from("<robot name=\"chain\"><link name=\"l0\"/>\n");
+    for i in 1..=n {
+        let axis = if i % 2 == 1 { "0 0 1" } else { "0 1 0" };
+        let z = if i == 1 { 0.0 } else { 0.3 };
+        s += &format!(
+            "<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{p}\"/><child link=\"l{i}\"/>\
+             <origin xyz=\"0 0 {z}\"/><axis xyz=\"{axis}\"/>\
+             <limit lower=\"-2.9\" upper=\"2.9\" effort=\"100\" velocity=\"2\"/></joint>\n\
+             <link name=\"l{i}\"><inertial><origin xyz=\"0 0.01 0.15\"/><mass value=\"2\"/>\
+             <inertia ixx=\"0.017\" ixy=\"0\" ixz=\"0\" iyy=\"0.018\" iyz=\"0.0005\" izz=\"0.004\"/>\
+             </inertial></link>\n",
+            p = i - 1
+        );
+    }
+    s + "</robot>"
+}
+
+fn arm7(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/arm7/arm7.urdf");
+    let model = Model::from_urdf_file(&path).expect("robots/arm7/arm7.urdf loads");
+    assert_eq!(model.dof(), 7);
+    let st = States::new(&model);
+    let mut data = Data::new(&model);
+    let mut g = c.benchmark_group("arm7");
+    let mut k = 0usize;
+    let mut next = || {
+        k = (k + 1) % STATES;
+        k
+    };
+    g.bench_function("rnea", |b| {
+        b.iter(|| {
+            let s = next();
+            let _ = black_box(rnea(&model, &mut data, &st.q[s], &st.v[s], &st.a[s]));
+        });
+    });
+    g.bench_function("crba", |b| {
+        b.iter(|| {
+            let s = next();
+            let _ = black_box(crba(&model, &mut data, &st.q[s]));
+        });
+    });
+    g.bench_function("gravity", |b| {
+        b.iter(|| {
+            let s = next();
+            let _ = black_box(gravity(&model, &mut data, &st.q[s]));
+        });
+    });
+    g.bench_function("coriolis_matrix", |b| {
+        b.iter(|| {
+            let s = next();
+            let _ = black_box(coriolis_matrix(&model, &mut data, &st.q[s], &st.v[s]));
+        });
+    });
+    g.bench_function("regressor", |b| {
+        b.iter(|| {
+            let s = next();
+            let _ = black_box(regressor(
+                &model, &mut data, &st.q[s], &st.v[s], &st.vr[s], &st.a[s],
+            ));
+        });
+    });
+    g.finish();
+}
+
+fn chains(c: &mut Criterion) {
+    let models: Vec<Model> = CHAIN_LENGTHS
+        .iter()
+        .map(|&n| {
+            Model::from_urdf_str(&chain_urdf(n), "chain.urdf").expect("generated chain loads")
+        })
+        .collect();
+    let mut k = 0usize;
+    let mut next = || {
+        k = (k + 1) % STATES;
+        k
+    };
+    let mut g = c.benchmark_group("chain_rnea");
+    for model in &models {
+        let st = States::new(model);
+        let mut data = Data::new(model);
+        g.bench_with_input(BenchmarkId::from_parameter(model.dof()), model, |b, m| {
+            b.iter(|| {
+                let s = next();
+                let _ = black_box(rnea(m, &mut data, &st.q[s], &st.v[s], &st.a[s]));
+            });
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("chain_crba");
+    for model in &models {
+        let st = States::new(model);
+        let mut data = Data::new(model);
+        g.bench_with_input(BenchmarkId::from_parameter(model.dof()), model, |b, m| {
+            b.iter(|| {
+                let s = next();
+                let _ = black_box(crba(m, &mut data, &st.q[s]));
+            });
+        });
+    }
+    g.finish();
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(2))
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = arm7, chains
+}
+criterion_main!(benches);

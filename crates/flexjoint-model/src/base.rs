@@ -7,8 +7,9 @@ use crate::{regressor, Data, JointKind, Model, ModelError};
 
 /// Names of the 10 standard parameters of a body, in the order of
 /// [`RigidInertia::to_parameters`](crate::spatial::RigidInertia::to_parameters).
-pub const PARAMETER_SUFFIXES: [&str; 10] =
-    ["m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz"];
+pub const PARAMETER_SUFFIXES: [&str; 10] = [
+    "m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz",
+];
 
 /// Names `"<link>.<parameter>"` of the `10·dof` standard parameters.
 #[must_use]
@@ -16,7 +17,11 @@ pub fn parameter_names(model: &Model) -> Vec<String> {
     model
         .bodies()
         .iter()
-        .flat_map(|b| PARAMETER_SUFFIXES.iter().map(move |s| format!("{}.{s}", b.link)))
+        .flat_map(|b| {
+            PARAMETER_SUFFIXES
+                .iter()
+                .map(move |s| format!("{}.{s}", b.link))
+        })
         .collect()
 }
 
@@ -123,13 +128,17 @@ impl BaseParameters {
         }
         let wb = w.select_columns(&independent);
         let wd = w.select_columns(&dependent);
-        let k = if dependent.is_empty() {
-            DMatrix::zeros(independent.len(), 0)
+        let k = if dependent.is_empty() || independent.is_empty() {
+            DMatrix::zeros(independent.len(), dependent.len())
         } else {
-            wb.clone()
-                .svd(true, true)
-                .solve(&wd, 1e-14)
-                .unwrap_or_else(|_| DMatrix::zeros(independent.len(), dependent.len()))
+            // W_B = Q R with Q the orthonormal Gram–Schmidt basis and
+            // R = Qᵀ W_B upper triangular, so K = R⁻¹ Qᵀ W_D. (nalgebra's
+            // SVD solve lost up to 1e-4 relative accuracy here even for
+            // well-conditioned W_B, cf. dimforge/nalgebra#1172.)
+            let q = DMatrix::from_columns(&basis);
+            q.tr_mul(&wb)
+                .solve_upper_triangular(&q.tr_mul(&wd))
+                .unwrap_or_else(|| DMatrix::zeros(independent.len(), dependent.len()))
         };
         let mut projection = DMatrix::zeros(independent.len(), p);
         for (r, &j) in independent.iter().enumerate() {
@@ -149,7 +158,12 @@ impl BaseParameters {
                 for &d in &dependent {
                     let kv = projection[(r, d)];
                     if kv != 0.0 {
-                        s.push_str(&format!(" {} {:.6}·{}", if kv < 0.0 { "-" } else { "+" }, kv.abs(), names[d]));
+                        s.push_str(&format!(
+                            " {} {:.6}·{}",
+                            if kv < 0.0 { "-" } else { "+" },
+                            kv.abs(),
+                            names[d]
+                        ));
                     }
                 }
                 s

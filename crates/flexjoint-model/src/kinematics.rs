@@ -18,7 +18,11 @@ use crate::{Data, JointKind, Model, ModelError};
 ///
 /// # Errors
 /// [`ModelError::DimensionMismatch`] when `q` does not have `dof` entries.
-pub fn forward_kinematics(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<(), ModelError> {
+pub fn forward_kinematics(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+) -> Result<(), ModelError> {
     check_len("q", model.dof(), q.len())?;
     let cache = model.cache();
     for (i, b) in model.bodies().iter().enumerate() {
@@ -114,7 +118,11 @@ pub fn kinetic_energy(
 ///
 /// # Errors
 /// [`ModelError::DimensionMismatch`] for a wrongly sized `q`.
-pub fn potential_energy(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<f64, ModelError> {
+pub fn potential_energy(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+) -> Result<f64, ModelError> {
     forward_kinematics(model, data, q)?;
     let g = model.gravity();
     Ok(-data.iw.iter().map(|iw| g.dot(&iw.h)).sum::<f64>())

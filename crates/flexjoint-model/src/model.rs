@@ -174,15 +174,15 @@ impl Model {
                 return Err(ModelError::invalid(
                     path,
                     format!("joint '{}'", b.joint),
-                    format!("axis ({}, {}, {}) is zero or not finite", b.axis.x, b.axis.y, b.axis.z),
+                    format!(
+                        "axis ({}, {}, {}) is zero or not finite",
+                        b.axis.x, b.axis.y, b.axis.z
+                    ),
                 ));
             }
             b.axis /= n;
-            check_inertia(
-                b.inertia.mass,
-                &b.inertia.inertia_com(),
-            )
-            .map_err(|m| ModelError::invalid(path, format!("link '{}'", b.link), m))?;
+            check_inertia(b.inertia.mass, &b.inertia.inertia_com())
+                .map_err(|m| ModelError::invalid(path, format!("link '{}'", b.link), m))?;
         }
         let cache = bodies.iter().map(BodyCache::of).collect();
         Ok(Self {
@@ -252,7 +252,10 @@ impl Model {
     /// [`ModelError::DimensionMismatch`] when `pi` does not have `10·dof`
     /// entries; [`ModelError::Invalid`] when a body's parameters are not
     /// physically valid.
-    pub fn with_inertial_parameters(&self, pi: &nalgebra::DVector<f64>) -> Result<Self, ModelError> {
+    pub fn with_inertial_parameters(
+        &self,
+        pi: &nalgebra::DVector<f64>,
+    ) -> Result<Self, ModelError> {
         crate::error::check_len("inertial parameters", 10 * self.dof(), pi.len())?;
         let mut m = self.clone();
         for (i, b) in m.bodies.iter_mut().enumerate() {
@@ -324,7 +327,9 @@ mod tests {
         let tri = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 2.5));
         assert!(check_inertia(1.0, &tri).unwrap_err().contains("triangle"));
         let neg = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
-        assert!(check_inertia(1.0, &neg).unwrap_err().contains("positive definite"));
+        assert!(check_inertia(1.0, &neg)
+            .unwrap_err()
+            .contains("positive definite"));
         let mut asym = ok;
         asym[(0, 1)] = 0.1;
         assert!(check_inertia(1.0, &asym).unwrap_err().contains("symmetric"));

@@ -61,7 +61,11 @@ pub fn regressor<'a>(
             w: r.tr_mul(&m.w),
             v: r.tr_mul(&(m.v + m.w.cross(&p))),
         };
-        let (vl, vrl, arl) = (to_local(&data.v[i]), to_local(&data.vr[i]), to_local(&data.a[i]));
+        let (vl, vrl, arl) = (
+            to_local(&data.v[i]),
+            to_local(&data.vr[i]),
+            to_local(&data.a[i]),
+        );
         for k in 0..10 {
             let mut unit = [0.0; 10];
             unit[k] = 1.0;
@@ -82,4 +86,3 @@ pub fn regressor<'a>(
     }
     Ok(&data.regressor)
 }
-

@@ -102,4 +102,3 @@ pub fn gravity<'a>(
     data.gravity.copy_from(&data.tau);
     Ok(&data.gravity)
 }
-

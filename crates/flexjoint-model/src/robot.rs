@@ -115,7 +115,9 @@ impl Robot {
             path: shown.clone(),
             source,
         })?;
-        let is_urdf = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
+        let is_urdf = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
             || text.trim_start().starts_with('<');
         if is_urdf {
             let model = Model::from_urdf_str(&text, &shown)?;
@@ -144,7 +146,11 @@ impl Robot {
         let mut model = Model::from_urdf_file(&urdf_path)?;
         if let Some(g) = file.gravity {
             if g.iter().any(|x| !x.is_finite()) {
-                return Err(ModelError::invalid(&shown, "gravity", format!("{g:?} is not finite")));
+                return Err(ModelError::invalid(
+                    &shown,
+                    "gravity",
+                    format!("{g:?} is not finite"),
+                ));
             }
             model.set_gravity(Vector3::new(g[0], g[1], g[2]));
         }
@@ -167,10 +173,18 @@ impl Robot {
                 (true, None) => Transmission::Rigid,
                 (false, Some(k)) => Transmission::Elastic { stiffness: k },
                 (true, Some(_)) => {
-                    return Err(ModelError::invalid(&shown, el, "give either stiffness or rigid = true, not both"))
+                    return Err(ModelError::invalid(
+                        &shown,
+                        el,
+                        "give either stiffness or rigid = true, not both",
+                    ))
                 }
                 (false, None) => {
-                    return Err(ModelError::invalid(&shown, el, "stiffness is missing (or set rigid = true)"))
+                    return Err(ModelError::invalid(
+                        &shown,
+                        el,
+                        "stiffness is missing (or set rigid = true)",
+                    ))
                 }
             };
             let p = JointParams {

@@ -372,7 +372,9 @@ mod tests {
         let r = rpy_matrix(0.0, 0.0, 0.5);
         assert!((r - axis_angle(&Vector3::z(), 0.5)).norm() < 1e-15);
         let r = rpy_matrix(0.1, 0.2, 0.3);
-        let e = axis_angle(&Vector3::z(), 0.3) * axis_angle(&Vector3::y(), 0.2) * axis_angle(&Vector3::x(), 0.1);
+        let e = axis_angle(&Vector3::z(), 0.3)
+            * axis_angle(&Vector3::y(), 0.2)
+            * axis_angle(&Vector3::x(), 0.1);
         assert!((r - e).norm() < 1e-14);
     }
 }

@@ -45,12 +45,61 @@ impl Model {
     /// without positive mass, or an inertia that is not positive definite or
     /// violates the triangle inequality.
     pub fn from_urdf_str(xml: &str, source: &str) -> Result<Self, ModelError> {
-        let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Parse {
-            path: source.to_owned(),
-            message: format!("malformed URDF: {}", one_line(&e.to_string())),
+        let robot = urdf_rs::read_from_string(xml).map_err(|e| {
+            let message = one_line(&e.to_string());
+            unknown_joint_type(xml, &message, source).unwrap_or_else(|| ModelError::Parse {
+                path: source.to_owned(),
+                message: format!("malformed URDF: {message}"),
+            })
         })?;
         build(&robot, source)
     }
+}
+
+/// urdf-rs reports an unknown joint type as "unknown variant `x`" without
+/// saying which joint: find the `<joint>` tag with `type="x"` and name it.
+fn unknown_joint_type(xml: &str, message: &str, path: &str) -> Option<ModelError> {
+    let rest = message.split("unknown variant `").nth(1)?;
+    let value = &rest[..rest.find('`')?];
+    let mut from = 0;
+    while let Some(k) = xml[from..].find("<joint") {
+        let start = from + k;
+        let end = start + xml[start..].find('>')?;
+        let tag = &xml[start..end];
+        from = end;
+        if attribute(tag, "type") == Some(value) {
+            let line = xml[..start].matches('\n').count() + 1;
+            return Some(ModelError::invalid(
+                path,
+                format!("joint '{}'", attribute(tag, "name").unwrap_or("")),
+                format!(
+                    "unknown joint type '{value}' (line {line}; supported: revolute, continuous, prismatic, fixed)"
+                ),
+            ));
+        }
+    }
+    None
+}
+
+/// The value of attribute `name` in the text of a start tag.
+fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let mut from = 0;
+    while let Some(k) = tag[from..].find(name) {
+        let at = from + k;
+        from = at + name.len();
+        if !tag[..at].ends_with(char::is_whitespace) {
+            continue;
+        }
+        let after = tag[from..].trim_start();
+        let Some(after) = after.strip_prefix('=') else {
+            continue;
+        };
+        let after = after.trim_start();
+        let quote = after.chars().next().filter(|c| *c == '"' || *c == '\'')?;
+        let value = &after[1..];
+        return Some(&value[..value.find(quote)?]);
+    }
+    None
 }
 
 /// Joins a multi-line message into one line.
@@ -76,19 +125,37 @@ fn link_inertia(link: &urdf_rs::Link, path: &str) -> Result<RigidInertia, ModelE
     let m = inl.mass.value;
     let i = &inl.inertia;
     let raw = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
-    if !finite(&raw) || !finite(&[m]) || !finite(&inl.origin.xyz[..]) || !finite(&inl.origin.rpy[..]) {
-        return Err(ModelError::invalid(path, el(), "inertial has a non-finite value"));
+    if !finite(&raw)
+        || !finite(&[m])
+        || !finite(&inl.origin.xyz[..])
+        || !finite(&inl.origin.rpy[..])
+    {
+        return Err(ModelError::invalid(
+            path,
+            el(),
+            "inertial has a non-finite value",
+        ));
     }
     if m < 0.0 {
-        return Err(ModelError::invalid(path, el(), format!("negative mass {m} kg")));
+        return Err(ModelError::invalid(
+            path,
+            el(),
+            format!("negative mass {m} kg"),
+        ));
     }
     if m == 0.0 {
         if raw.iter().any(|x| *x != 0.0) {
-            return Err(ModelError::invalid(path, el(), "mass 0 kg with a non-zero inertia tensor"));
+            return Err(ModelError::invalid(
+                path,
+                el(),
+                "mass 0 kg with a non-zero inertia tensor",
+            ));
         }
         return Ok(RigidInertia::zero());
     }
-    let i_in = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let i_in = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
     check_inertia(m, &i_in).map_err(|msg| ModelError::invalid(path, el(), msg))?;
     let (r, c) = pose(&inl.origin);
     let i_c = r * i_in * r.transpose();
@@ -97,12 +164,20 @@ fn link_inertia(link: &urdf_rs::Link, path: &str) -> Result<RigidInertia, ModelE
 
 fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
     if robot.links.is_empty() {
-        return Err(ModelError::invalid(path, format!("robot '{}'", robot.name), "no <link> elements"));
+        return Err(ModelError::invalid(
+            path,
+            format!("robot '{}'", robot.name),
+            "no <link> elements",
+        ));
     }
     let mut link_index = HashMap::new();
     for (k, l) in robot.links.iter().enumerate() {
         if link_index.insert(l.name.as_str(), k).is_some() {
-            return Err(ModelError::invalid(path, format!("link '{}'", l.name), "declared twice"));
+            return Err(ModelError::invalid(
+                path,
+                format!("link '{}'", l.name),
+                "declared twice",
+            ));
         }
     }
     let mut joint_names = HashMap::new();
@@ -130,10 +205,18 @@ fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
             }
         }
         let parent = *link_index.get(j.parent.link.as_str()).ok_or_else(|| {
-            ModelError::invalid(path, el.clone(), format!("parent link '{}' does not exist", j.parent.link))
+            ModelError::invalid(
+                path,
+                el.clone(),
+                format!("parent link '{}' does not exist", j.parent.link),
+            )
         })?;
         let child = *link_index.get(j.child.link.as_str()).ok_or_else(|| {
-            ModelError::invalid(path, el.clone(), format!("child link '{}' does not exist", j.child.link))
+            ModelError::invalid(
+                path,
+                el.clone(),
+                format!("child link '{}' does not exist", j.child.link),
+            )
         })?;
         if let Some(prev) = parent_joint[child] {
             return Err(ModelError::invalid(
@@ -146,12 +229,18 @@ fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
             ));
         }
         if !finite(&j.origin.xyz[..]) || !finite(&j.origin.rpy[..]) || !finite(&j.axis.xyz[..]) {
-            return Err(ModelError::invalid(path, el, "origin or axis has a non-finite value"));
+            return Err(ModelError::invalid(
+                path,
+                el,
+                "origin or axis has a non-finite value",
+            ));
         }
         parent_joint[child] = Some(k);
         children[parent].push(k);
     }
-    let roots: Vec<usize> = (0..robot.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
     if roots.is_empty() {
         return Err(ModelError::invalid(
             path,
@@ -160,11 +249,17 @@ fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
         ));
     }
     if roots.len() > 1 {
-        let names: Vec<&str> = roots.iter().map(|&l| robot.links[l].name.as_str()).collect();
+        let names: Vec<&str> = roots
+            .iter()
+            .map(|&l| robot.links[l].name.as_str())
+            .collect();
         return Err(ModelError::invalid(
             path,
             format!("robot '{}'", robot.name),
-            format!("several root links ({}): the links must form one tree", names.join(", ")),
+            format!(
+                "several root links ({}): the links must form one tree",
+                names.join(", ")
+            ),
         ));
     }
     // Depth-first traversal. Each visited link knows the moving body it is
@@ -223,7 +318,9 @@ fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
         }
     }
     let mut model = Model::new(robot.name.clone(), bodies).map_err(|e| match e {
-        ModelError::Invalid { element, message, .. } => ModelError::Invalid {
+        ModelError::Invalid {
+            element, message, ..
+        } => ModelError::Invalid {
             path: path.to_owned(),
             element,
             message,

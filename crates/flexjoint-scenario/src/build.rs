@@ -4,13 +4,17 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use flexjoint_control::{ModelFeedforward, PdGravity, TorqueProfile};
-use flexjoint_core::{Controller, FlexState, Observer, Plant, ReferenceSample, Trajectory, Transmission};
+use flexjoint_core::{
+    Controller, FlexState, Observer, Plant, ReferenceSample, Trajectory, Transmission,
+};
 use flexjoint_model::{gravity, Data, Robot};
 use flexjoint_observers::FiniteDifference;
 use flexjoint_sim::{Actuators, Constant, LoopConfig, NativePlant, Quintic, Sensors, Sinusoid};
 use nalgebra::DVector;
 
-use crate::config::{ControllerConfig, Mismatch, ObserverConfig, PlantKind, Scenario, TrajectoryConfig};
+use crate::config::{
+    ControllerConfig, Mismatch, ObserverConfig, PlantKind, Scenario, TrajectoryConfig,
+};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -48,9 +52,13 @@ fn input(msg: impl Into<String>) -> ScenarioError {
 }
 
 fn expand(v: &PerJoint, key: &str, n: usize, source: &str) -> Result<DVector<f64>, ScenarioError> {
-    let vals = v.expand(key, n).map_err(|m| input(format!("{source}: {m}")))?;
+    let vals = v
+        .expand(key, n)
+        .map_err(|m| input(format!("{source}: {m}")))?;
     if let Some(x) = vals.iter().find(|x| !x.is_finite()) {
-        return Err(input(format!("{source}: {key}: {x} is not a finite number")));
+        return Err(input(format!(
+            "{source}: {key}: {x} is not a finite number"
+        )));
     }
     Ok(DVector::from_vec(vals))
 }
@@ -69,7 +77,8 @@ pub fn mismatched(robot: &Robot, m: &Mismatch) -> Result<Robot, ScenarioError> {
         .model
         .with_inertial_parameters(&pi)
         .map_err(|e| input(e.to_string()))?;
-    r.model.set_gravity(robot.model.gravity() * (1.0 + m.gravity_percent / 100.0));
+    r.model
+        .set_gravity(robot.model.gravity() * (1.0 + m.gravity_percent / 100.0));
     let fs = 1.0 + m.friction_percent / 100.0;
     for j in &mut r.joints {
         j.friction.coulomb *= fs;
@@ -93,7 +102,8 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
     let model_robot = mismatched(&robot, &scenario.mismatch)?;
 
     let plant = match scenario.plant {
-        PlantKind::Native => NativePlant::new(&robot, scenario.integrator).map_err(|e| input(format!("{source}: {e}")))?,
+        PlantKind::Native => NativePlant::new(&robot, scenario.integrator)
+            .map_err(|e| input(format!("{source}: {e}")))?,
     };
     let sensors = Sensors::new(&robot.model, scenario.sensors, scenario.seed)
         .map_err(|e| input(format!("{source}: {e}")))?;
@@ -149,7 +159,12 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
             phase: expand(phase, "controller.phase", n, source)?,
             offset: expand(offset, "controller.offset", n, source)?,
             feedforward: gravity_feedforward.then(|| {
-                ModelFeedforward::new(model_robot.model.clone(), model_robot.joints.clone(), true, false)
+                ModelFeedforward::new(
+                    model_robot.model.clone(),
+                    model_robot.joints.clone(),
+                    true,
+                    false,
+                )
             }),
         }),
     };
@@ -166,7 +181,13 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
     if let Some(v) = &scenario.actuators.max_motor_velocity {
         actuators.max_motor_velocity = expand(v, "actuators.max_motor_velocity", n, source)?;
     }
-    for (k, v) in [("actuators.max_torque", &actuators.max_torque), ("actuators.max_motor_velocity", &actuators.max_motor_velocity)] {
+    for (k, v) in [
+        ("actuators.max_torque", &actuators.max_torque),
+        (
+            "actuators.max_motor_velocity",
+            &actuators.max_motor_velocity,
+        ),
+    ] {
         if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
             return Err(input(format!("{source}: {k}: {x} must be positive")));
         }
@@ -223,7 +244,9 @@ fn initial_state(
             let g = gravity(&robot.model, &mut data, &x.q).map_err(|e| input(e.to_string()))?;
             for (i, j) in robot.joints.iter().enumerate() {
                 x.theta[i] = match j.transmission {
-                    Transmission::Elastic { stiffness } => j.gear_ratio * (x.q[i] + g[i] / stiffness),
+                    Transmission::Elastic { stiffness } => {
+                        j.gear_ratio * (x.q[i] + g[i] / stiffness)
+                    }
                     Transmission::Rigid => j.gear_ratio * x.q[i],
                 };
             }

@@ -236,17 +236,25 @@ impl Scenario {
     ///
     /// # Errors
     /// [`ScenarioError::Input`] naming the source and the key or line.
-    pub fn from_toml_str(text: &str, source: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
+    pub fn from_toml_str(
+        text: &str,
+        source: &str,
+        overrides: &[String],
+    ) -> Result<Self, ScenarioError> {
         let mut value: toml::Table = toml::from_str(text).map_err(|e| {
             ScenarioError::Input(format!("{source}: {}", crate::toml_error_line(text, &e)))
         })?;
         for o in overrides {
-            apply_override(&mut value, o).map_err(|m| ScenarioError::Input(format!("--set {o}: {m}")))?;
+            apply_override(&mut value, o)
+                .map_err(|m| ScenarioError::Input(format!("--set {o}: {m}")))?;
         }
         let s: Scenario = if overrides.is_empty() {
-            toml::from_str(text).map_err(|e| ScenarioError::Input(format!("{source}: {}", crate::toml_error_line(text, &e))))?
+            toml::from_str(text).map_err(|e| {
+                ScenarioError::Input(format!("{source}: {}", crate::toml_error_line(text, &e)))
+            })?
         } else {
-            let merged = toml::to_string(&value).map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
+            let merged = toml::to_string(&value)
+                .map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
             toml::from_str(&merged).map_err(|e| {
                 ScenarioError::Input(format!(
                     "{source} (after --set overrides): {}",
@@ -264,19 +272,33 @@ impl Scenario {
     /// [`ScenarioError::Input`] naming the key and value.
     pub fn validate(&self, source: &str) -> Result<(), ScenarioError> {
         let bad = |key: &str, v: f64, what: &str| {
-            Err(ScenarioError::Input(format!("{source}: {key} = {v}: {what}")))
+            Err(ScenarioError::Input(format!(
+                "{source}: {key} = {v}: {what}"
+            )))
         };
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return bad("duration", self.duration, "must be a positive number of seconds");
+            return bad(
+                "duration",
+                self.duration,
+                "must be a positive number of seconds",
+            );
         }
         if !(self.control_rate_hz.is_finite() && self.control_rate_hz > 0.0) {
-            return bad("control_rate_hz", self.control_rate_hz, "must be a positive rate in Hz");
+            return bad(
+                "control_rate_hz",
+                self.control_rate_hz,
+                "must be a positive rate in Hz",
+            );
         }
         if !(self.metrics.after_s.is_finite() && self.metrics.after_s >= 0.0) {
             return bad("metrics.after_s", self.metrics.after_s, "must be >= 0");
         }
         if self.metrics.after_s >= self.duration {
-            return bad("metrics.after_s", self.metrics.after_s, "must be below the duration");
+            return bad(
+                "metrics.after_s",
+                self.metrics.after_s,
+                "must be below the duration",
+            );
         }
         for (k, v) in [
             ("mismatch.inertia_percent", self.mismatch.inertia_percent),
@@ -295,7 +317,11 @@ impl Scenario {
             .map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
         if let TrajectoryConfig::Quintic { move_duration, .. } = self.trajectory {
             if !(move_duration.is_finite() && move_duration > 0.0) {
-                return bad("trajectory.move_duration", move_duration, "must be a positive number of seconds");
+                return bad(
+                    "trajectory.move_duration",
+                    move_duration,
+                    "must be a positive number of seconds",
+                );
             }
         }
         Ok(())

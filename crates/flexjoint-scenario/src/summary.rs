@@ -67,9 +67,15 @@ impl Metrics {
     /// Computes the metrics of `trace` over `t ≥ after_s`.
     #[must_use]
     pub fn compute(trace: &Trace, after_s: f64) -> Self {
-        let first = trace.t.iter().position(|&t| t >= after_s - 1e-12).unwrap_or(trace.len());
+        let first = trace
+            .t
+            .iter()
+            .position(|&t| t >= after_s - 1e-12)
+            .unwrap_or(trace.len());
         let col = |name: &str, j: usize| trace.column(name, j).unwrap_or(&[]);
-        let diff = |a: &'static str, b: &'static str| move |j: usize, k: usize| col(a, j)[k] - col(b, j)[k];
+        let diff = |a: &'static str, b: &'static str| {
+            move |j: usize, k: usize| col(a, j)[k] - col(b, j)[k]
+        };
         let one = |a: &'static str| move |j: usize, k: usize| col(a, j)[k];
         let observer = trace.has_observer().then(|| ObserverMetrics {
             position_rms: stats(trace, first, diff("q_hat", "q")).rms,

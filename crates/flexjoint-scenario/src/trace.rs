@@ -48,10 +48,18 @@ impl Trace {
     #[must_use]
     pub fn new(model: &Model, joints: &[JointParams], with_observer: bool, samples: usize) -> Self {
         let n = model.dof();
-        let nq = if with_observer { QUANTITIES.len() } else { OBSERVER_FIRST };
+        let nq = if with_observer {
+            QUANTITIES.len()
+        } else {
+            OBSERVER_FIRST
+        };
         Self {
             joint_names: model.joint_names().map(str::to_owned).collect(),
-            prismatic: model.bodies().iter().map(|b| b.kind == JointKind::Prismatic).collect(),
+            prismatic: model
+                .bodies()
+                .iter()
+                .map(|b| b.kind == JointKind::Prismatic)
+                .collect(),
             gear: joints.iter().map(|j| j.gear_ratio).collect(),
             with_observer,
             t: Vec::with_capacity(samples),

@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use flexjoint_scenario::{build, run, write_outputs, Scenario, ScenarioError};
 
 fn scenario_path(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/scenarios").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots/rcmm/scenarios")
+        .join(rel)
 }
 
 fn run_with(rel: &str, overrides: &[&str]) -> flexjoint_scenario::RunOutput {
@@ -57,15 +59,19 @@ fn divergence_stops_with_time_joint_value_and_keeps_the_trace() {
     let out = run_with("closed_loop.toml", &bad);
     let err = out.error.clone().expect("the run must diverge");
     let msg = err.to_string();
-    assert!(msg.contains("diverged at t = ") && msg.contains("joint q1"), "{msg}");
+    assert!(
+        msg.contains("diverged at t = ") && msg.contains("joint q1"),
+        "{msg}"
+    );
     assert!(msg.contains("beyond bounds.max_abs_q = 0.5"), "{msg}");
-    assert!(out.trace.len() > 1 && out.trace.len() < 5001, "{} samples", out.trace.len());
+    assert!(
+        out.trace.len() > 1 && out.trace.len() < 5001,
+        "{} samples",
+        out.trace.len()
+    );
     // everything computed before the failure is written
-    let (s, dir) = Scenario::from_file(
-        &scenario_path("closed_loop.toml"),
-        &bad.map(String::from),
-    )
-    .unwrap();
+    let (s, dir) =
+        Scenario::from_file(&scenario_path("closed_loop.toml"), &bad.map(String::from)).unwrap();
     let b = build(s, &dir, "closed_loop.toml").unwrap();
     let d = temp_dir("diverge");
     write_outputs(&d, &b, &out, "closed_loop.toml").unwrap();
@@ -83,10 +89,18 @@ fn integration_blow_up_is_reported_as_divergence() {
     // limit set by the friction slope: the state leaves the finite range
     let out = run_with(
         "closed_loop.toml",
-        &["control_rate_hz=20", "integrator.step=0.05", "duration=5.0", "metrics.after_s=0"],
+        &[
+            "control_rate_hz=20",
+            "integrator.step=0.05",
+            "duration=5.0",
+            "metrics.after_s=0",
+        ],
     );
     let msg = out.error.expect("must blow up").to_string();
-    assert!(msg.contains("diverged at t = ") && msg.contains("joint"), "{msg}");
+    assert!(
+        msg.contains("diverged at t = ") && msg.contains("joint"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -96,7 +110,15 @@ fn trace_header_names_quantity_joint_and_unit() {
     out.trace.write_csv(&mut buf).unwrap();
     let text = String::from_utf8(buf).unwrap();
     let header = text.lines().next().unwrap();
-    for needle in ["t [s]", "q.q1 [rad]", "q.d3 [m]", "q_d.q2 [rad]", "tau.q1 [N·m]", "deflection.d3 [m]", "q_dot_hat.q1 [rad/s]"] {
+    for needle in [
+        "t [s]",
+        "q.q1 [rad]",
+        "q.d3 [m]",
+        "q_d.q2 [rad]",
+        "tau.q1 [N·m]",
+        "deflection.d3 [m]",
+        "q_dot_hat.q1 [rad/s]",
+    ] {
         assert!(header.contains(needle), "missing {needle} in {header}");
     }
     assert_eq!(text.lines().count(), 12);
@@ -131,22 +153,74 @@ kd = 1e-4
 #[test]
 fn bad_scenarios_are_one_line_errors_naming_file_and_key() {
     let cases: Vec<(String, Vec<&str>, Vec<&str>)> = vec![
-        (format!("{BASE}\nduraton = 3.0\n"), vec![], vec!["bad.toml", "duraton"]),
-        (format!("{BASE}\n[sensors]\nlink = {{ counts = 5 }}\n"), vec![], vec!["bad.toml", "counts"]),
-        (BASE.replace("duration = 1.0", "duration = -1.0"), vec![], vec!["duration = -1"]),
-        (BASE.replace("control_rate_hz = 1000.0", "control_rate_hz = 0.0"), vec![], vec!["control_rate_hz = 0"]),
-        (BASE.replace("kind = \"pd\"", "kind = \"magic\""), vec![], vec!["bad.toml", "magic"]),
-        (BASE.replace("kp = 1e-3", "kp = [1e-3, 2e-3]"), vec![], vec!["controller.kp", "expected 3 values", "got 2"]),
-        (BASE.replace("kp = 1e-3", "kp = -1e-3"), vec![], vec!["controller.kp[0]", "-0.001"]),
+        (
+            format!("{BASE}\nduraton = 3.0\n"),
+            vec![],
+            vec!["bad.toml", "duraton"],
+        ),
+        (
+            format!("{BASE}\n[sensors]\nlink = {{ counts = 5 }}\n"),
+            vec![],
+            vec!["bad.toml", "counts"],
+        ),
+        (
+            BASE.replace("duration = 1.0", "duration = -1.0"),
+            vec![],
+            vec!["duration = -1"],
+        ),
+        (
+            BASE.replace("control_rate_hz = 1000.0", "control_rate_hz = 0.0"),
+            vec![],
+            vec!["control_rate_hz = 0"],
+        ),
+        (
+            BASE.replace("kind = \"pd\"", "kind = \"magic\""),
+            vec![],
+            vec!["bad.toml", "magic"],
+        ),
+        (
+            BASE.replace("kp = 1e-3", "kp = [1e-3, 2e-3]"),
+            vec![],
+            vec!["controller.kp", "expected 3 values", "got 2"],
+        ),
+        (
+            BASE.replace("kp = 1e-3", "kp = -1e-3"),
+            vec![],
+            vec!["controller.kp[0]", "-0.001"],
+        ),
         // a type error inside a tagged table is located at the table's header
-        (BASE.replace("kp = 1e-3", "kp = \"high\""), vec![], vec!["bad.toml", "[controller]", "high"]),
-        (BASE.replace("../rcmm.toml", "../missing.toml"), vec![], vec!["missing.toml", "cannot read"]),
+        (
+            BASE.replace("kp = 1e-3", "kp = \"high\""),
+            vec![],
+            vec!["bad.toml", "[controller]", "high"],
+        ),
+        (
+            BASE.replace("../rcmm.toml", "../missing.toml"),
+            vec![],
+            vec!["missing.toml", "cannot read"],
+        ),
         (BASE.to_owned(), vec!["duration=abc"], vec!["duration"]),
-        (BASE.to_owned(), vec!["nonsense"], vec!["--set nonsense", "key=value"]),
+        (
+            BASE.to_owned(),
+            vec!["nonsense"],
+            vec!["--set nonsense", "key=value"],
+        ),
         (BASE.to_owned(), vec!["controller.bogus=1"], vec!["bogus"]),
-        (format!("{BASE}\n[integrator]\nkind = \"rk4\"\nstep = 0.0\n"), vec![], vec!["integrator.step = 0"]),
-        (format!("{BASE}\n[metrics]\nafter_s = 5.0\n"), vec![], vec!["metrics.after_s = 5"]),
-        (format!("{BASE}\n[actuators]\nmax_torque = [1.0, 0.0, 1.0]\n"), vec![], vec!["actuators.max_torque", "0"]),
+        (
+            format!("{BASE}\n[integrator]\nkind = \"rk4\"\nstep = 0.0\n"),
+            vec![],
+            vec!["integrator.step = 0"],
+        ),
+        (
+            format!("{BASE}\n[metrics]\nafter_s = 5.0\n"),
+            vec![],
+            vec!["metrics.after_s = 5"],
+        ),
+        (
+            format!("{BASE}\n[actuators]\nmax_torque = [1.0, 0.0, 1.0]\n"),
+            vec![],
+            vec!["actuators.max_torque", "0"],
+        ),
         ("robot = [\n".to_owned(), vec![], vec!["bad.toml", "line"]),
     ];
     for (text, overrides, needles) in cases {

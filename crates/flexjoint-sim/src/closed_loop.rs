@@ -145,7 +145,11 @@ impl ClosedLoop<'_> {
     /// [`SimError::Diverged`] when the state is not finite or leaves
     /// `cfg.bounds` (naming time, joint, quantity and value), or errors of
     /// the plant. Every sample before the failure has been recorded.
-    pub fn run(&mut self, cfg: &LoopConfig, recorder: &mut dyn Recorder) -> Result<usize, SimError> {
+    pub fn run(
+        &mut self,
+        cfg: &LoopConfig,
+        recorder: &mut dyn Recorder,
+    ) -> Result<usize, SimError> {
         let n = self.plant.dof();
         if !(cfg.control_period.is_finite() && cfg.control_period > 0.0) {
             return Err(SimError::Config(format!(
@@ -154,7 +158,10 @@ impl ClosedLoop<'_> {
             )));
         }
         if !(cfg.duration.is_finite() && cfg.duration >= 0.0) {
-            return Err(SimError::Config(format!("duration {} s must be finite and >= 0", cfg.duration)));
+            return Err(SimError::Config(format!(
+                "duration {} s must be finite and >= 0",
+                cfg.duration
+            )));
         }
         let dt = cfg.control_period;
         let periods = cfg.periods();
@@ -244,7 +251,12 @@ fn check_bounds(s: &FlexState, t: f64, cfg: &LoopConfig, names: &[String]) -> Re
             ("q", s.q[i], b.max_abs_q, "max_abs_q"),
             ("q_dot", s.qd[i], b.max_abs_q_dot, "max_abs_q_dot"),
             ("theta", s.theta[i], f64::INFINITY, ""),
-            ("theta_dot", s.thetad[i], b.max_abs_theta_dot, "max_abs_theta_dot"),
+            (
+                "theta_dot",
+                s.thetad[i],
+                b.max_abs_theta_dot,
+                "max_abs_theta_dot",
+            ),
         ];
         for (quantity, v, lim, key) in checks {
             if !v.is_finite() || v.abs() > lim {

@@ -11,7 +11,12 @@ pub trait OdeSystem {
     ///
     /// # Errors
     /// Whatever the system reports (e.g. a singular mass matrix).
-    fn derivative(&mut self, t: f64, x: &DVector<f64>, dx: &mut DVector<f64>) -> Result<(), SimError>;
+    fn derivative(
+        &mut self,
+        t: f64,
+        x: &DVector<f64>,
+        dx: &mut DVector<f64>,
+    ) -> Result<(), SimError>;
 }
 
 /// Which integrator advances the plant between control samples, and how.
@@ -75,7 +80,9 @@ impl IntegratorConfig {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(SimError::Config(format!("integrator.{name} = {v}: must be a finite positive number")))
+                Err(SimError::Config(format!(
+                    "integrator.{name} = {v}: must be a finite positive number"
+                )))
             }
         };
         match *self {
@@ -129,9 +136,30 @@ const A: [[f64; 6]; 7] = [
     [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 /// Difference between the 5th- and 4th-order weights.
 const E: [f64; 7] = [
@@ -219,7 +247,13 @@ impl Integrator {
         }
     }
 
-    fn rk4_step(&mut self, sys: &mut dyn OdeSystem, t: f64, x: &mut DVector<f64>, h: f64) -> Result<(), SimError> {
+    fn rk4_step(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t: f64,
+        x: &mut DVector<f64>,
+        h: f64,
+    ) -> Result<(), SimError> {
         let [k1, k2, k3, k4, ..] = &mut self.k;
         sys.derivative(t, x, k1)?;
         self.xt.copy_from(x);
@@ -256,7 +290,11 @@ impl Integrator {
         let t_end = t0 + dt;
         let mut t = t0;
         let max_step = max_step.min(dt);
-        let mut h = if self.h > 0.0 { self.h.min(max_step) } else { max_step };
+        let mut h = if self.h > 0.0 {
+            self.h.min(max_step)
+        } else {
+            max_step
+        };
         // The input changed at t0 (zero-order hold), so the first stage is
         // evaluated afresh; within the interval k7 is reused (FSAL).
         sys.derivative(t, x, &mut self.k[0])?;
@@ -304,7 +342,11 @@ impl Integrator {
                 self.stats.min_step = self.stats.min_step.min(h);
                 let (first, rest) = self.k.split_at_mut(1);
                 first[0].copy_from(&rest[5]);
-                let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+                let fac = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                };
                 if !last {
                     h = (h * fac).min(max_step);
                 } else {
@@ -341,7 +383,12 @@ mod tests {
     /// Harmonic oscillator ẍ = −ω² x with an exact solution.
     struct Oscillator(f64);
     impl OdeSystem for Oscillator {
-        fn derivative(&mut self, _t: f64, x: &DVector<f64>, dx: &mut DVector<f64>) -> Result<(), SimError> {
+        fn derivative(
+            &mut self,
+            _t: f64,
+            x: &DVector<f64>,
+            dx: &mut DVector<f64>,
+        ) -> Result<(), SimError> {
             dx[0] = x[1];
             dx[1] = -self.0 * self.0 * x[0];
             Ok(())
@@ -414,7 +461,12 @@ mod tests {
     fn stiffness_is_reported() {
         struct Stiff;
         impl OdeSystem for Stiff {
-            fn derivative(&mut self, _t: f64, x: &DVector<f64>, dx: &mut DVector<f64>) -> Result<(), SimError> {
+            fn derivative(
+                &mut self,
+                _t: f64,
+                x: &DVector<f64>,
+                dx: &mut DVector<f64>,
+            ) -> Result<(), SimError> {
                 dx[0] = -1e12 * (x[0] - 1.0);
                 Ok(())
             }
@@ -436,7 +488,12 @@ mod tests {
     fn rejects_bad_settings() {
         assert!(Integrator::new(IntegratorConfig::Rk4 { step: 0.0 }, 1).is_err());
         assert!(Integrator::new(
-            IntegratorConfig::DormandPrince { rtol: -1.0, atol: 1e-6, min_step: 1e-9, max_step: None },
+            IntegratorConfig::DormandPrince {
+                rtol: -1.0,
+                atol: 1e-6,
+                min_step: 1e-9,
+                max_step: None
+            },
             1
         )
         .is_err());

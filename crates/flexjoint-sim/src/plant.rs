@@ -50,7 +50,12 @@ impl FlexibleDynamics {
 }
 
 impl OdeSystem for FlexibleDynamics {
-    fn derivative(&mut self, t: f64, x: &DVector<f64>, dx: &mut DVector<f64>) -> Result<(), SimError> {
+    fn derivative(
+        &mut self,
+        t: f64,
+        x: &DVector<f64>,
+        dx: &mut DVector<f64>,
+    ) -> Result<(), SimError> {
         let n = self.n();
         self.q.copy_from(&x.rows(0, n));
         self.qd.copy_from(&x.rows(n, n));
@@ -75,7 +80,8 @@ impl OdeSystem for FlexibleDynamics {
                 Transmission::Elastic { stiffness } => {
                     let tk = stiffness * (th / jp.gear_ratio - q);
                     self.rhs[i] += tk;
-                    dx[3 * n + i] = (u - jp.motor_damping * thd - tk / jp.gear_ratio) / jp.motor_inertia;
+                    dx[3 * n + i] =
+                        (u - jp.motor_damping * thd - tk / jp.gear_ratio) / jp.motor_inertia;
                     p_in += u * thd;
                     p_diss += jp.motor_damping * thd * thd;
                 }
@@ -164,7 +170,11 @@ impl NativePlant {
     /// # Errors
     /// [`SimError::Config`] for invalid integrator settings, a wrong number
     /// of joint entries or invalid joint data.
-    pub fn from_parts(model: Model, joints: Vec<JointParams>, integrator: IntegratorConfig) -> Result<Self, SimError> {
+    pub fn from_parts(
+        model: Model,
+        joints: Vec<JointParams>,
+        integrator: IntegratorConfig,
+    ) -> Result<Self, SimError> {
         let n = model.dof();
         if joints.len() != n {
             return Err(SimError::Config(format!(
@@ -174,7 +184,8 @@ impl NativePlant {
         }
         let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
         for (p, name) in joints.iter().zip(&names) {
-            p.validate(name).map_err(|e| SimError::Config(e.to_string()))?;
+            p.validate(name)
+                .map_err(|e| SimError::Config(e.to_string()))?;
         }
         let data = Data::new(&model);
         let sys = FlexibleDynamics {
@@ -251,7 +262,12 @@ impl NativePlant {
     ///
     /// # Errors
     /// [`SimError::Component`] for wrong sizes, or [`SimError::Singular`].
-    pub fn derivative(&mut self, state: &FlexState, tau: &DVector<f64>, out: &mut FlexState) -> Result<(), SimError> {
+    pub fn derivative(
+        &mut self,
+        state: &FlexState,
+        tau: &DVector<f64>,
+        out: &mut FlexState,
+    ) -> Result<(), SimError> {
         let n = self.dof();
         state.check_dof(n).map_err(SimError::Component)?;
         out.check_dof(n).map_err(SimError::Component)?;

@@ -126,7 +126,10 @@ mod tests {
                 ];
                 for (k, (lo, hi, d)) in pairs.into_iter().enumerate() {
                     let fd = (hi - lo) / (2.0 * h);
-                    assert!((fd - d).abs() < 1e-5 * d.abs().max(1.0), "t={t} joint {i} order {k}: {fd} vs {d}");
+                    assert!(
+                        (fd - d).abs() < 1e-5 * d.abs().max(1.0),
+                        "t={t} joint {i} order {k}: {fd} vs {d}"
+                    );
                 }
             }
         }

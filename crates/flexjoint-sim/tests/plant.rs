@@ -8,7 +8,9 @@ use flexjoint_sim::{IntegratorConfig, NativePlant};
 use nalgebra::{DVector, Vector3};
 
 fn robot_path(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots")
+        .join(rel)
 }
 
 fn without_dissipation(robot: &mut Robot) {
@@ -55,7 +57,10 @@ fn single_link_conserves_energy_for_60_s() {
     // RK4's amplification factor on an undamped mode is
     // |R(iωh)|² = 1 − (ωh)⁶/72 + O((ωh)⁸), so its energy error per unit time
     // is O(h⁵), one order above the solution error
-    assert!((order - 5.0).abs() < 0.3, "drift {d1:e} -> {d2:e}: order {order}");
+    assert!(
+        (order - 5.0).abs() < 0.3,
+        "drift {d1:e} -> {d2:e}: order {order}"
+    );
     // ... and at h = 2.5e-4 it is about 1.4e-9 of the energy scale after 60 s
     // (3.5e-7 at 1e-3, divided by 4⁵); we require 1e-8.
     let (d3, _) = drift_at(2.5e-4);
@@ -88,7 +93,10 @@ fn rcmm_conserves_energy_for_60_s_in_zero_gravity() {
     // RK4's amplification factor on an undamped mode is
     // |R(iωh)|² = 1 − (ωh)⁶/72 + O((ωh)⁸), so its energy error per unit time
     // is O(h⁵), one order above the solution error
-    assert!((order - 5.0).abs() < 0.3, "drift {d1:e} -> {d2:e}: order {order}");
+    assert!(
+        (order - 5.0).abs() < 0.3,
+        "drift {d1:e} -> {d2:e}: order {order}"
+    );
     // ... and 60 s at h = 5e-5 (ωh ≈ 0.013 for the fastest mode, the
     // instrument axis at ≈ 260 rad/s): from the 10 s runs and the h⁵ law the
     // expected drift is ≈ 6 · 4e-7 J / 32 ≈ 8e-8 J, below 1e-7 of the
@@ -124,7 +132,9 @@ fn energy_change_equals_work_in_minus_dissipation() {
         p.joints()
             .iter()
             .enumerate()
-            .map(|(i, j)| j.friction.force(s.qd[i]) * s.qd[i] + j.motor_damping * s.thetad[i] * s.thetad[i])
+            .map(|(i, j)| {
+                j.friction.force(s.qd[i]) * s.qd[i] + j.motor_damping * s.thetad[i] * s.thetad[i]
+            })
             .sum()
     };
     let mut p_prev = diss_power(&plant);
@@ -140,11 +150,22 @@ fn energy_change_equals_work_in_minus_dissipation() {
     }
     let e1 = plant.energy().unwrap().total();
     let (w, d) = (plant.work_in(), plant.dissipated());
-    assert!(w.abs() > 1e-3 && d > 1e-3, "the test must move energy: W = {w}, D = {d}");
+    assert!(
+        w.abs() > 1e-3 && d > 1e-3,
+        "the test must move energy: W = {w}, D = {d}"
+    );
     let balance = (e1 - e0) - (w - d);
-    assert!(balance.abs() < 1e-7 * (w.abs() + d), "ΔE = {}, W − D = {}", e1 - e0, w - d);
+    assert!(
+        balance.abs() < 1e-7 * (w.abs() + d),
+        "ΔE = {}, W − D = {}",
+        e1 - e0,
+        w - d
+    );
     // the trapezoid rule on 1 ms samples is only approximately right
-    assert!((diss_trap - d).abs() < 0.05 * d, "trapezoid {diss_trap} vs integrated {d}");
+    assert!(
+        (diss_trap - d).abs() < 0.05 * d,
+        "trapezoid {diss_trap} vs integrated {d}"
+    );
 }
 
 /// Final state after 1 s of a sinusoidally driven RCMM with friction.
@@ -186,8 +207,9 @@ fn rk4_converges_with_order_four_on_the_rcmm() {
         max_step: None,
     });
     // The friction's regularised sign makes the link equation stiff near
-    // zero velocity: ∂F/∂q̇ ≈ f1 / v_s. The asymptotic order shows once the
-    // step is inside RK4's stability limit |λ h| < 2.78 (see docs/simulation.md).
+    // zero velocity, ∂F/∂q̇ ≈ (f1 + f2) / v_s; the asymptotic order shows
+    // once the step is well inside RK4's stability limit |λ h| < 2.785
+    // (docs/paper-notes.md §6.2, docs/simulation.md).
     let errs: Vec<f64> = [1e-4, 5e-5, 2.5e-5]
         .iter()
         .map(|&h| (rcmm_final_state(IntegratorConfig::Rk4 { step: h }) - &reference).amax())
@@ -195,9 +217,15 @@ fn rk4_converges_with_order_four_on_the_rcmm() {
     // the ratio approaches 2⁴ from above as h shrinks: every ratio shows at
     // least order 3.7 and the one at the smallest steps is 4 ± 0.3
     let orders: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
-    assert!(orders.iter().all(|&p| p > 3.7), "errors {errs:?}: orders {orders:?}");
+    assert!(
+        orders.iter().all(|&p| p > 3.7),
+        "errors {errs:?}: orders {orders:?}"
+    );
     let last = orders[orders.len() - 1];
-    assert!((last - 4.0).abs() < 0.3, "errors {errs:?}: orders {orders:?}");
+    assert!(
+        (last - 4.0).abs() < 0.3,
+        "errors {errs:?}: orders {orders:?}"
+    );
 }
 
 #[test]
@@ -242,7 +270,10 @@ fn rigid_joint_adds_reflected_inertia_and_gear_torque() {
     let inertia = link_inertia(&robot.model);
     let qdd = (n * 0.02 - n * n * b * 0.3 - g) / (inertia + n * n * j);
     let measured = (plant.state().qd[0] - 0.3) / h;
-    assert!((measured - qdd).abs() < 1e-3 * qdd.abs(), "{measured} vs {qdd}");
+    assert!(
+        (measured - qdd).abs() < 1e-3 * qdd.abs(),
+        "{measured} vs {qdd}"
+    );
     // the motor follows the link exactly
     assert!((plant.state().theta[0] - n * plant.state().q[0]).abs() < 1e-12);
 }
@@ -258,6 +289,8 @@ fn step_rejects_bad_input_and_reports_divergence() {
     let mut plant = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-3 }).unwrap();
     assert!(plant.step(&DVector::zeros(2), 1e-3).is_err());
     assert!(plant.step(&DVector::zeros(1), -1.0).is_err());
-    let e = plant.step(&DVector::from_element(1, f64::NAN), 1e-3).unwrap_err();
+    let e = plant
+        .step(&DVector::from_element(1, f64::NAN), 1e-3)
+        .unwrap_err();
     assert!(e.to_string().contains("joint"), "{e}");
 }
