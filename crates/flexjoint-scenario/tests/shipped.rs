@@ -1,49 +1,49 @@
+//! The shipped RCMM scenarios run and do what their comments say.
+
 use std::path::Path;
 
-use flexjoint_scenario::{build, run, Scenario};
+use flexjoint_scenario::{build, run, RunOutput, Scenario};
 
-fn run_file(rel: &str, overrides: &[String]) -> flexjoint_scenario::RunOutput {
+fn run_file(rel: &str) -> RunOutput {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../robots/rcmm/scenarios")
         .join(rel);
-    let (s, dir) = Scenario::from_file(&p, overrides).unwrap();
+    let (s, dir) = Scenario::from_file(&p, &[]).unwrap();
     let mut b = build(s, &dir, rel).unwrap();
     run(&mut b, &mut |_| {}).unwrap()
 }
 
-#[test]
-fn closed_loop_runs_and_tracks() {
-    let out = run_file("closed_loop.toml", &[]);
-    assert!(out.error.is_none(), "{:?}", out.error);
-    eprintln!(
-        "tracking rms {:?} max {:?}",
-        out.metrics.tracking.rms, out.metrics.tracking.max_abs
-    );
-    eprintln!("torque max {:?}", out.metrics.torque.max_abs);
-    eprintln!("defl rate rms {:?}", out.metrics.deflection_rate.rms);
-    eprintln!("wall {} s", out.wall_time_s);
+fn range(x: &[f64]) -> (f64, f64) {
+    x.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
 }
 
 #[test]
-fn open_loop_runs() {
-    let out = run_file("open_loop.toml", &[]);
+fn closed_loop_tracks_and_holds_the_instrument() {
+    let out = run_file("closed_loop.toml");
     assert!(out.error.is_none(), "{:?}", out.error);
-    let q = out.trace.column("q", 0).unwrap();
-    eprintln!(
-        "q1 range {} {}",
-        q.iter().cloned().fold(f64::INFINITY, f64::min),
-        q.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-    );
-    let q = out.trace.column("q", 1).unwrap();
-    eprintln!(
-        "q2 range {} {}",
-        q.iter().cloned().fold(f64::INFINITY, f64::min),
-        q.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-    );
-    let q = out.trace.column("q", 2).unwrap();
-    eprintln!(
-        "d3 range {} {}",
-        q.iter().cloned().fold(f64::INFINITY, f64::min),
-        q.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-    );
+    assert_eq!(out.trace.len(), 20_001);
+    let m = &out.metrics;
+    // a PD law on the motor with gravity compensation tracks the 1 rad
+    // sinusoid with an error of a few percent on these soft joints (the
+    // adaptive and exact controllers exist to do better), and holds the
+    // stiff instrument joint at 5 cm to well under a millimetre
+    assert!(m.tracking.rms[0] < 0.1 && m.tracking.rms[1] < 0.05, "{:?}", m.tracking.rms);
+    assert!(m.tracking.max_abs[2] < 1e-4, "{:?}", m.tracking.max_abs);
+    // the actuator limits of the scenario are respected
+    for (t, lim) in m.torque.max_abs.iter().zip([0.5, 0.2, 0.05]) {
+        assert!(*t <= lim + 1e-15, "{t} > {lim}");
+    }
+}
+
+#[test]
+fn open_loop_moves_the_links_without_running_away() {
+    let out = run_file("open_loop.toml");
+    assert!(out.error.is_none(), "{:?}", out.error);
+    let (lo1, hi1) = range(out.trace.column("q", 0).unwrap());
+    let (lo2, hi2) = range(out.trace.column("q", 1).unwrap());
+    // the excitation moves both joints visibly, and the gravity feed-forward
+    // keeps them within their joint limits over the 12 s
+    assert!(hi1 - lo1 > 1e-3 && hi2 - lo2 > 1e-2, "q1 [{lo1}, {hi1}], q2 [{lo2}, {hi2}]");
+    assert!(lo1 > -1.6 && hi1 < 1.6 && lo2 > -1.05 && hi2 < 1.05);
 }
