@@ -1,0 +1,160 @@
+//! The hot paths of the simulation do not allocate: plant step (RK4 and
+//! Dormand–Prince), sensors, observer update, controller step and the loop
+//! itself. A counting global allocator measures it; this file holds a
+//! single test so that no other test thread allocates meanwhile.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use flexjoint_control::{PdGravity, PdMode};
+use flexjoint_core::{
+    ControlInput, Controller, Estimate, FlexState, Measurement, Observer, Plant, ReferenceSample,
+    Trajectory,
+};
+use flexjoint_model::Robot;
+use flexjoint_observers::FiniteDifference;
+use flexjoint_sim::{
+    Actuators, ClosedLoop, EncoderConfig, IntegratorConfig, LoopConfig, NativePlant, Sample,
+    SensorConfig, Sensors, Sinusoid,
+};
+use nalgebra::DVector;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    f();
+    ALLOCS.load(Ordering::SeqCst) - before
+}
+
+#[test]
+fn hot_paths_do_not_allocate() {
+    // the counter counts
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+
+    let robot =
+        Robot::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/rcmm.toml"))
+            .unwrap();
+    let n = robot.model.dof();
+    let tau = DVector::from_vec(vec![0.01, -0.005, 0.001]);
+    let mut x0 = FlexState::zeros(n);
+    x0.qd[0] = 0.1;
+
+    for cfg in [
+        IntegratorConfig::Rk4 { step: 2.5e-4 },
+        IntegratorConfig::DormandPrince {
+            rtol: 1e-8,
+            atol: 1e-10,
+            min_step: 1e-12,
+            max_step: None,
+        },
+    ] {
+        let mut plant = NativePlant::new(&robot, cfg).unwrap();
+        plant.reset(&x0).unwrap();
+        plant.step(&tau, 1e-3).unwrap();
+        let a = allocations(|| {
+            for _ in 0..200 {
+                plant.step(&tau, 1e-3).unwrap();
+            }
+        });
+        assert_eq!(a, 0, "plant step with {cfg:?}");
+    }
+
+    let enc = EncoderConfig {
+        counts_per_rev: 4096,
+        counts_per_m: 100_000,
+        noise_std: 1e-5,
+    };
+    let scfg = SensorConfig {
+        link: enc,
+        motor: enc,
+        delay_one_sample: true,
+    };
+    let mut sensors = Sensors::new(&robot.model, scfg, 3).unwrap();
+    let mut y = Measurement::zeros(n);
+    let mut obs = FiniteDifference::new(n);
+    let mut pd = PdGravity::new(
+        robot.model.clone(),
+        robot.joints.clone(),
+        DVector::from_element(n, 2e-3),
+        DVector::from_element(n, 1e-4),
+        PdMode::Tracking,
+    )
+    .unwrap();
+    let traj = Sinusoid {
+        amplitude: DVector::from_element(n, 0.5),
+        omega: DVector::from_element(n, 1.0),
+        phase: DVector::zeros(n),
+        offset: DVector::zeros(n),
+    };
+    let mut r = ReferenceSample::zeros(n);
+    let mut u = DVector::zeros(n);
+    let est = Estimate::zeros(n);
+    let state = x0.clone();
+    sensors.measure(0.0, &state, &mut y);
+    obs.reset(&y);
+    let a = allocations(|| {
+        for k in 0..200 {
+            let t = f64::from(k) * 1e-3;
+            sensors.measure(t, &state, &mut y);
+            obs.update(&y, &u, 1e-3);
+            traj.sample(t, &mut r);
+            pd.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut u);
+        }
+    });
+    assert_eq!(a, 0, "sensors, observer, trajectory, controller");
+
+    // The loop allocates its buffers once at the start; the per-sample
+    // work does not allocate: a run ten times longer allocates the same.
+    let mut count_run = |duration: f64| {
+        let mut plant = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-3 }).unwrap();
+        plant.reset(&x0).unwrap();
+        let mut obs = FiniteDifference::new(n);
+        let act = Actuators::unlimited(n);
+        let names: Vec<String> = robot.model.joint_names().map(str::to_owned).collect();
+        let cfg = LoopConfig {
+            control_period: 1e-3,
+            duration,
+            bounds: flexjoint_sim::Bounds::default(),
+        };
+        let mut sum = 0.0;
+        let mut rec = |s: &Sample<'_>| sum += s.tau[0];
+        let mut cl = ClosedLoop {
+            plant: &mut plant,
+            sensors: &mut sensors,
+            observer: Some(&mut obs),
+            controller: &mut pd,
+            trajectory: &traj,
+            actuators: &act,
+            joint_names: &names,
+        };
+        allocations(|| {
+            cl.run(&cfg, &mut rec).unwrap();
+        })
+    };
+    let short = count_run(0.1);
+    let long = count_run(1.0);
+    assert_eq!(
+        short, long,
+        "allocations grow with the run length: {short} vs {long}"
+    );
+}
