@@ -8,39 +8,45 @@ use nalgebra::{DMatrix, DVector};
 /// pivot is not positive (A not positive definite).
 pub fn cholesky_solve_in_place(a: &mut DMatrix<f64>, b: &mut DVector<f64>) -> bool {
     let n = a.nrows();
+    if a.ncols() != n || b.len() != n {
+        return false;
+    }
+    // column-major storage: element (i, j) at i + j n
+    let l = a.as_mut_slice();
+    let x = b.as_mut_slice();
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let mut d = l[j + j * n];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            d -= l[j + k * n] * l[j + k * n];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
+        l[j + j * n] = d;
         for i in (j + 1)..n {
-            let mut s = a[(i, j)];
+            let mut s = l[i + j * n];
             for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= l[i + k * n] * l[j + k * n];
             }
-            a[(i, j)] = s / d;
+            l[i + j * n] = s / d;
         }
     }
     // forward: L y = b
     for i in 0..n {
-        let mut s = b[i];
+        let mut s = x[i];
         for k in 0..i {
-            s -= a[(i, k)] * b[k];
+            s -= l[i + k * n] * x[k];
         }
-        b[i] = s / a[(i, i)];
+        x[i] = s / l[i + i * n];
     }
     // backward: Lᵀ x = y
     for i in (0..n).rev() {
-        let mut s = b[i];
+        let mut s = x[i];
         for k in (i + 1)..n {
-            s -= a[(k, i)] * b[k];
+            s -= l[k + i * n] * x[k];
         }
-        b[i] = s / a[(i, i)];
+        x[i] = s / l[i + i * n];
     }
     true
 }
