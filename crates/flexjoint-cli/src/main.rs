@@ -1,1 +1,69 @@
-fn main(){}
+//! `flexjoint`: command-line tool of the flexjoint framework.
+//!
+//! - `flexjoint inspect FILE --q=LIST [--v=LIST] [--a=LIST] [--json]`: mass
+//!   matrix, Coriolis matrix, gravity vector and inverse dynamics at a state;
+//! - `flexjoint bench --robot FILE [--samples N] [--json]`: time per call of
+//!   the dynamics algorithms.
+//!
+//! Bad input (unreadable or invalid file, wrong option values) prints one
+//! line `error: ...` to stderr and exits with code 2; a runtime failure
+//! exits with code 1.
+
+mod args;
+mod bench;
+mod error;
+mod inspect;
+mod table;
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::error::CliError;
+
+/// Command line of `flexjoint`.
+#[derive(Debug, Parser)]
+#[command(
+    name = "flexjoint",
+    version,
+    about = "Inspect and benchmark robot models of the flexjoint framework",
+    after_help = "Exit status: 0 on success, 2 for bad input (unreadable or invalid file, bad option \
+                  value; one line `error: ...` on stderr), 1 for a runtime failure."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print M(q), C(q, v), G(q) and the inverse dynamics M a + C v + G at one state.
+    Inspect(inspect::InspectArgs),
+    /// Time rnea, crba, coriolis_matrix and regressor at random states (median ns per call).
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Inspect(a) => inspect::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    let result = result.and_then(
+        |out| match std::io::stdout().lock().write_all(out.as_bytes()) {
+            Ok(()) => Ok(()),
+            // the reader went away (`| head`): not an error of ours
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+            Err(e) => Err(CliError::Runtime(format!("cannot write to stdout: {e}"))),
+        },
+    );
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

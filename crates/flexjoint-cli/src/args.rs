@@ -1,0 +1,198 @@
+//! Parsing and validation of command-line values: number lists such as
+//! `--q=-0.5,1`, counts such as `--samples 100`, and robot files.
+
+use std::path::Path;
+
+use flexjoint_model::Robot;
+use nalgebra::DVector;
+
+use crate::error::CliError;
+
+/// Parses a comma-separated list of finite numbers given to `option`
+/// (e.g. `"--q"`). Spaces around the numbers are allowed; an empty string
+/// is the empty list.
+///
+/// # Errors
+/// [`CliError::Input`] naming the option, the whole list and the offending
+/// entry: an empty entry, a non-number, or a NaN or infinite value
+/// (including overflowing literals such as `1e400`).
+pub fn parse_list(option: &str, text: &str) -> Result<Vec<f64>, CliError> {
+    if text.trim().is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut values = Vec::new();
+    for (k, item) in text.split(',').enumerate() {
+        let item = item.trim();
+        let pos = k + 1;
+        if item.is_empty() {
+            return Err(CliError::Input(format!(
+                "{option}={text}: value {pos} is empty (expected comma-separated numbers)"
+            )));
+        }
+        let x: f64 = item.parse().map_err(|_| {
+            CliError::Input(format!(
+                "{option}={text}: value {pos} '{item}' is not a number"
+            ))
+        })?;
+        if !x.is_finite() {
+            return Err(CliError::Input(format!(
+                "{option}={text}: value {pos} '{item}' is not finite"
+            )));
+        }
+        values.push(x);
+    }
+    Ok(values)
+}
+
+/// Parses `option`'s list and checks that it has one value per joint;
+/// `None` (option not given) is the zero vector.
+///
+/// # Errors
+/// As [`parse_list`], and [`CliError::Input`] naming the option, the list,
+/// the file and its joints when the number of values is not `joints.len()`.
+pub fn joint_vector(
+    option: &str,
+    text: Option<&str>,
+    joints: &[&str],
+    file: &Path,
+) -> Result<DVector<f64>, CliError> {
+    let n = joints.len();
+    let Some(text) = text else {
+        return Ok(DVector::zeros(n));
+    };
+    let values = parse_list(option, text)?;
+    if values.len() != n {
+        let names = if joints.is_empty() {
+            "none".to_owned()
+        } else {
+            joints.join(",")
+        };
+        return Err(CliError::Input(format!(
+            "{option}={text}: expected {n} values (one per joint of {}: {names}), got {}",
+            file.display(),
+            values.len()
+        )));
+    }
+    Ok(DVector::from_vec(values))
+}
+
+/// Parses a positive count given to `option` (e.g. `--samples`).
+///
+/// # Errors
+/// [`CliError::Input`] naming the option and the value when it is not a
+/// whole number of at least 1.
+pub fn parse_count(option: &str, text: &str) -> Result<usize, CliError> {
+    match text.trim().parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        Ok(_) => Err(CliError::Input(format!(
+            "{option} {text}: must be at least 1"
+        ))),
+        Err(_) => Err(CliError::Input(format!(
+            "{option} {text}: not a whole number (expected a count of at least 1)"
+        ))),
+    }
+}
+
+/// Reads a robot TOML file or a URDF with [`Robot::from_file`].
+///
+/// # Errors
+/// [`CliError::Input`] with the loader's one-line message, which names the
+/// file and the element at fault.
+pub fn load_robot(path: &Path) -> Result<Robot, CliError> {
+    Robot::from_file(path).map_err(|e| CliError::Input(e.to_string()))
+}
+
+/// True when `path` is read as a robot TOML file rather than a URDF, by the
+/// same rule as [`Robot::from_file`] (a URDF has the `.urdf` extension or
+/// starts with `<`).
+#[must_use]
+pub fn is_robot_toml(path: &Path) -> bool {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
+    {
+        return false;
+    }
+    std::fs::read_to_string(path).is_ok_and(|t| !t.trim_start().starts_with('<'))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_lists_with_signs_spaces_and_exponents() {
+        assert_eq!(parse_list("--q", "-0.5,1").unwrap(), vec![-0.5, 1.0]);
+        assert_eq!(
+            parse_list("--q", " 1e-3 , +2,-3E2").unwrap(),
+            vec![1e-3, 2.0, -300.0]
+        );
+        assert_eq!(parse_list("--q", "0").unwrap(), vec![0.0]);
+        assert!(parse_list("--q", "").unwrap().is_empty());
+        assert!(parse_list("--q", "  ").unwrap().is_empty());
+    }
+
+    #[test]
+    fn rejects_non_numbers_and_names_option_and_value() {
+        let e = parse_list("--q", "1,x").unwrap_err().to_string();
+        assert!(
+            e.contains("--q") && e.contains("'x'") && e.contains("1,x"),
+            "{e}"
+        );
+        let e = parse_list("--v", "1,,2").unwrap_err().to_string();
+        assert!(e.contains("--v") && e.contains("value 2 is empty"), "{e}");
+        let e = parse_list("--a", "1,").unwrap_err().to_string();
+        assert!(e.contains("value 2 is empty"), "{e}");
+        assert!(parse_list("--q", "0x10").is_err());
+        assert!(parse_list("--q", "1;2").is_err());
+    }
+
+    #[test]
+    fn rejects_nan_and_infinity() {
+        for bad in ["nan", "NaN", "inf", "-inf", "infinity", "1e400"] {
+            let e = parse_list("--a", &format!("0,{bad}"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("--a") && e.contains(bad) && e.contains("not finite"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn checks_the_number_of_values() {
+        let file = Path::new("arm.urdf");
+        let joints = ["j1", "j2"];
+        let q = joint_vector("--q", Some("0.1,-0.2"), &joints, file).unwrap();
+        assert_eq!(q.as_slice(), &[0.1, -0.2]);
+        assert_eq!(
+            joint_vector("--v", None, &joints, file).unwrap(),
+            DVector::zeros(2)
+        );
+        let e = joint_vector("--q", Some("1,2,3"), &joints, file)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--q=1,2,3")
+                && e.contains("expected 2")
+                && e.contains("got 3")
+                && e.contains("arm.urdf"),
+            "{e}"
+        );
+        assert!(joint_vector("--q", Some(""), &joints, file).is_err());
+        assert_eq!(joint_vector("--q", Some(""), &[], file).unwrap().len(), 0);
+    }
+
+    #[test]
+    fn parses_counts() {
+        assert_eq!(parse_count("--samples", "10").unwrap(), 10);
+        assert!(parse_count("--samples", "0")
+            .unwrap_err()
+            .to_string()
+            .contains("at least 1"));
+        let e = parse_count("--samples", "ten").unwrap_err().to_string();
+        assert!(e.contains("--samples") && e.contains("ten"), "{e}");
+        assert!(parse_count("--samples", "-3").is_err());
+    }
+}

@@ -1,0 +1,382 @@
+//! End-to-end tests of the `flexjoint` binary.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const BIN: &str = env!("CARGO_BIN_EXE_flexjoint");
+
+/// Mass, centre-of-mass distance and inertia about the centre of mass of
+/// the test pendulum.
+const M: f64 = 2.0;
+const L: f64 = 0.4;
+const IC: f64 = 0.03;
+const G: f64 = 9.81;
+
+fn pendulum_urdf() -> String {
+    format!(
+        r#"<robot name="pendulum">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="0 0 -{L}"/><mass value="{M}"/>
+      <inertia ixx="{IC}" ixy="0" ixz="0" iyy="{IC}" iyz="0" izz="{IC}"/></inertial>
+  </link>
+  <joint name="hinge" type="continuous">
+    <parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+  </joint>
+</robot>"#
+    )
+}
+
+/// A fresh directory for one test.
+fn dir(test: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{test}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+fn stdout_json(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "exit {:?}, stderr: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn matrix(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array().unwrap().iter().map(floats).collect()
+}
+
+/// Asserts exit code 2 and one stderr line starting with `error: ` that
+/// contains every one of `needles`.
+fn assert_input_error(out: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "expected one line, got: {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    for n in needles {
+        assert!(lines[0].contains(n), "{n:?} missing from {err:?}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.stdout.is_empty(), "nothing on stdout on error");
+}
+
+#[test]
+fn inspect_json_pendulum_matches_closed_forms() {
+    let d = dir("json");
+    let f = write(&d, "pendulum.urdf", &pendulum_urdf());
+    let (q, v, a) = (0.7_f64, -1.3_f64, 2.5_f64);
+    let out = run(&[
+        "inspect",
+        f.to_str().unwrap(),
+        &format!("--q={q}"),
+        &format!("--v={v}"),
+        &format!("--a={a}"),
+        "--json",
+    ]);
+    let j = stdout_json(&out);
+    assert_eq!(j["dof"], 1);
+    assert_eq!(j["robot"], "pendulum");
+    assert_eq!(j["joints"], serde_json::json!(["hinge"]));
+    assert_eq!(j["joint_kinds"], serde_json::json!(["revolute"]));
+    assert_eq!(floats(&j["q"]), vec![q]);
+    assert_eq!(floats(&j["v"]), vec![v]);
+    assert_eq!(floats(&j["a"]), vec![a]);
+    assert_eq!(floats(&j["gravity_vector"]), vec![0.0, 0.0, -G]);
+    let inertia = IC + M * L * L;
+    let g = M * G * L * q.sin();
+    let mm = matrix(&j["mass_matrix"]);
+    assert!((mm[0][0] - inertia).abs() < 1e-12, "{mm:?}");
+    // one joint: no velocity-product torque
+    let c = matrix(&j["coriolis_matrix"]);
+    assert!(c[0][0].abs() < 1e-12, "{c:?}");
+    let grav = floats(&j["gravity"]);
+    assert!((grav[0] - g).abs() < 1e-12, "{grav:?} vs {g}");
+    let tau = floats(&j["inverse_dynamics"]);
+    assert!((tau[0] - (inertia * a + g)).abs() < 1e-12, "{tau:?}");
+    // a bare URDF has no transmission data
+    assert!(j.get("transmissions").is_none());
+}
+
+#[test]
+fn inspect_defaults_v_and_a_to_zero_and_accepts_negative_values() {
+    let d = dir("defaults");
+    let f = write(&d, "pendulum.urdf", &pendulum_urdf());
+    for args in [
+        vec!["inspect", f.to_str().unwrap(), "--q=-0.5", "--json"],
+        vec!["inspect", f.to_str().unwrap(), "--q", "-0.5", "--json"],
+    ] {
+        let j = stdout_json(&run(&args));
+        assert_eq!(floats(&j["v"]), vec![0.0]);
+        assert_eq!(floats(&j["a"]), vec![0.0]);
+        let g = M * G * L * (-0.5_f64).sin();
+        assert!((floats(&j["inverse_dynamics"])[0] - g).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn inspect_table_names_joints_and_units() {
+    let d = dir("table");
+    let f = write(&d, "pendulum.urdf", &pendulum_urdf());
+    let out = run(&["inspect", f.to_str().unwrap(), "--q=0.3", "--v=0.1"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("hinge"), "{text}");
+    assert!(text.contains("pendulum"), "{text}");
+    assert!(text.contains("mass matrix"), "{text}");
+    assert!(text.contains("Coriolis matrix"), "{text}");
+    assert!(text.contains("[N·m]") && text.contains("[kg·m²]"), "{text}");
+    let inertia = format!("{:.6}", IC + M * L * L);
+    assert!(text.contains(&inertia), "{text}");
+}
+
+#[test]
+fn inspect_robot_toml_reports_transmissions() {
+    let d = dir("toml");
+    write(&d, "pendulum.urdf", &pendulum_urdf());
+    let f = write(
+        &d,
+        "pendulum.toml",
+        r#"urdf = "pendulum.urdf"
+gravity = [0.0, 0.0, -1.62]
+[joints.hinge]
+stiffness = 150.0
+gear_ratio = 100.0
+motor_inertia = 2e-5
+motor_damping = 1e-4
+friction = { coulomb = 0.5, viscous = 0.1 }
+"#,
+    );
+    let j = stdout_json(&run(&["inspect", f.to_str().unwrap(), "--q=1", "--json"]));
+    assert_eq!(floats(&j["gravity_vector"]), vec![0.0, 0.0, -1.62]);
+    let g = M * 1.62 * L * 1f64.sin();
+    assert!((floats(&j["gravity"])[0] - g).abs() < 1e-12);
+    let t = &j["transmissions"][0];
+    assert_eq!(t["joint"], "hinge");
+    assert_eq!(t["stiffness"].as_f64(), Some(150.0));
+    assert_eq!(t["gear_ratio"].as_f64(), Some(100.0));
+    assert_eq!(t["motor_inertia"].as_f64(), Some(2e-5));
+    assert_eq!(t["motor_damping"].as_f64(), Some(1e-4));
+    assert_eq!(t["friction"]["coulomb"].as_f64(), Some(0.5));
+    assert_eq!(t["friction"]["viscous"].as_f64(), Some(0.1));
+    let out = run(&["inspect", f.to_str().unwrap(), "--q=1"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("transmissions") && text.contains("150"),
+        "{text}"
+    );
+}
+
+#[test]
+fn inspect_rigid_joint_in_robot_toml() {
+    let d = dir("rigid");
+    write(&d, "pendulum.urdf", &pendulum_urdf());
+    let f = write(
+        &d,
+        "rigid.toml",
+        "urdf = \"pendulum.urdf\"\n[joints.hinge]\nrigid = true\ngear_ratio = 50.0\nmotor_inertia = 1e-5\n",
+    );
+    let j = stdout_json(&run(&["inspect", f.to_str().unwrap(), "--q=0", "--json"]));
+    assert_eq!(j["transmissions"][0]["stiffness"], "rigid");
+}
+
+/// The 7-DoF arm: `inverse_dynamics = M a + C v + G` and `M` symmetric.
+#[test]
+fn inspect_arm7_is_consistent() {
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/arm7/arm7.toml");
+    let j = stdout_json(&run(&[
+        "inspect",
+        f.to_str().unwrap(),
+        "--q=0.1,-0.5,0.2,1.0,-0.3,0.3,0.4",
+        "--v=0.5,-0.4,0.3,-0.2,0.1,0.6,-0.7",
+        "--a=1,-1,0.5,0.2,-0.3,0.8,1.5",
+        "--json",
+    ]));
+    assert_eq!(j["dof"], 7);
+    assert_eq!(
+        j["joints"],
+        serde_json::json!(["j1", "j2", "j3", "j4", "j5", "j6", "j7"])
+    );
+    let (m, c) = (matrix(&j["mass_matrix"]), matrix(&j["coriolis_matrix"]));
+    let (g, tau) = (floats(&j["gravity"]), floats(&j["inverse_dynamics"]));
+    let (v, a) = (floats(&j["v"]), floats(&j["a"]));
+    for i in 0..7 {
+        let mut t = g[i];
+        for k in 0..7 {
+            t += m[i][k] * a[k] + c[i][k] * v[k];
+            assert!((m[i][k] - m[k][i]).abs() < 1e-12);
+        }
+        assert!(
+            (t - tau[i]).abs() < 1e-9 * (1.0 + tau[i].abs()),
+            "joint {i}: {t} vs {}",
+            tau[i]
+        );
+    }
+    for t in j["transmissions"].as_array().unwrap() {
+        assert!(t["stiffness"].as_f64().unwrap() >= 5000.0);
+    }
+}
+
+/// The shipped RCMM robot file, while robots/rcmm is being written: skipped
+/// with a note when absent.
+#[test]
+fn inspect_shipped_rcmm() {
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/rcmm.toml");
+    if !f.exists() {
+        eprintln!("note: {} does not exist yet; test skipped", f.display());
+        return;
+    }
+    let j = stdout_json(&run(&[
+        "inspect",
+        f.to_str().unwrap(),
+        "--q=0.1,-0.2,0.05",
+        "--v=0.3,0.2,-0.1",
+        "--json",
+    ]));
+    assert_eq!(j["dof"], 3);
+    let n = j["transmissions"].as_array().unwrap().len();
+    assert_eq!(n, 3);
+    for row in matrix(&j["mass_matrix"]) {
+        assert!(row.iter().all(|x| x.is_finite()));
+    }
+}
+
+#[test]
+fn bad_files_exit_2_with_one_line_naming_the_file() {
+    let d = dir("bad-files");
+    let missing = d.join("missing.urdf");
+    assert_input_error(
+        &run(&["inspect", missing.to_str().unwrap(), "--q=0"]),
+        &["missing.urdf", "cannot read"],
+    );
+    let xml = write(&d, "broken.urdf", "<robot name=\"x\"><link name=\"a\">");
+    assert_input_error(
+        &run(&["inspect", xml.to_str().unwrap(), "--q=0"]),
+        &["broken.urdf"],
+    );
+    let toml = write(&d, "broken.toml", "urdf = \nname = [\n");
+    assert_input_error(
+        &run(&["inspect", toml.to_str().unwrap(), "--q=0"]),
+        &["broken.toml", "line 2"],
+    );
+    let neg = write(
+        &d,
+        "negative.urdf",
+        &pendulum_urdf().replace("value=\"2\"", "value=\"-3.5\""),
+    );
+    assert_input_error(
+        &run(&["inspect", neg.to_str().unwrap(), "--q=0"]),
+        &["negative.urdf", "-3.5"],
+    );
+    // a robot TOML with a joint the URDF does not have
+    write(&d, "pendulum.urdf", &pendulum_urdf());
+    let unknown = write(
+        &d,
+        "unknown.toml",
+        "urdf = \"pendulum.urdf\"\n[joints.elbow]\nstiffness = 1.0\ngear_ratio = 1.0\nmotor_inertia = 1.0\n",
+    );
+    assert_input_error(
+        &run(&["inspect", unknown.to_str().unwrap(), "--q=0"]),
+        &["unknown.toml", "elbow"],
+    );
+    assert_input_error(
+        &run(&["bench", "--robot", missing.to_str().unwrap()]),
+        &["missing.urdf"],
+    );
+}
+
+#[test]
+fn bad_lists_exit_2_with_one_line_naming_option_and_value() {
+    let d = dir("bad-lists");
+    let f = write(&d, "pendulum.urdf", &pendulum_urdf());
+    let f = f.to_str().unwrap();
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--q=0.1,0.2"], &["--q", "0.1,0.2", "expected 1"]),
+        (&["--q=0", "--v=1,2,3"], &["--v", "1,2,3", "got 3"]),
+        (&["--q=0", "--a="], &["--a", "got 0"]),
+        (&["--q=1,x"], &["--q", "'x'"]),
+        (&["--q=abc"], &["--q", "abc"]),
+        (&["--q=0", "--v=nan"], &["--v", "nan"]),
+        (&["--q=inf"], &["--q", "inf"]),
+        (&["--q=0", "--a=-inf"], &["--a", "-inf"]),
+        (&["--q=1e999"], &["--q", "1e999"]),
+        (&["--q=1,"], &["--q", "empty"]),
+    ];
+    for (extra, needles) in cases {
+        let mut args = vec!["inspect", f];
+        args.extend_from_slice(extra);
+        assert_input_error(&run(&args), needles);
+    }
+}
+
+#[test]
+fn bad_samples_exit_2() {
+    let d = dir("bad-samples");
+    let f = write(&d, "pendulum.urdf", &pendulum_urdf());
+    let f = f.to_str().unwrap();
+    assert_input_error(
+        &run(&["bench", "--robot", f, "--samples", "0"]),
+        &["--samples", "0"],
+    );
+    assert_input_error(
+        &run(&["bench", "--robot", f, "--samples", "many"]),
+        &["--samples", "many"],
+    );
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let out = run(&["inspect"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = run(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn bench_json_reports_positive_times() {
+    let d = dir("bench");
+    let f = write(&d, "pendulum.urdf", &pendulum_urdf());
+    let j = stdout_json(&run(&[
+        "bench",
+        "--robot",
+        f.to_str().unwrap(),
+        "--json",
+        "--samples",
+        "20",
+    ]));
+    assert_eq!(j["dof"], 1);
+    assert_eq!(j["samples"], 20);
+    assert_eq!(j["robot"], "pendulum");
+    for key in ["rnea_ns", "crba_ns", "coriolis_ns", "regressor_ns"] {
+        let t = j[key].as_f64().unwrap_or(-1.0);
+        assert!(t > 0.0 && t.is_finite(), "{key} = {}", j[key]);
+    }
+    let out = run(&["bench", "--robot", f.to_str().unwrap(), "--samples", "5"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    for name in ["rnea", "crba", "coriolis_matrix", "regressor"] {
+        assert!(text.contains(name), "{text}");
+    }
+}
