@@ -36,8 +36,20 @@ pub const WARM_UP: Duration = Duration::from_millis(30);
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
     /// Robot file: a robot TOML (URDF + transmission data) or a bare URDF.
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "scenario",
+        conflicts_with = "scenario"
+    )]
+    pub robot: Option<PathBuf>,
+    /// Scenario file: time one control period by component, the whole run
+    /// and its accuracy against a converged reference.
     #[arg(long, value_name = "FILE")]
-    pub robot: PathBuf,
+    pub scenario: Option<PathBuf>,
+    /// Whole runs timed with --scenario (the median is reported).
+    #[arg(long, value_name = "N", default_value = "5")]
+    pub runs: String,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -189,7 +201,12 @@ fn measure(samples: usize, mut call: impl FnMut(usize)) -> Timing {
 /// [`CliError::Runtime`] if an algorithm fails.
 pub fn compute(args: &BenchArgs) -> Result<BenchReport, CliError> {
     let samples = parse_count("--samples", &args.samples)?;
-    let robot = load_robot(&args.robot)?;
+    let Some(robot_path) = args.robot.as_ref() else {
+        return Err(CliError::Input(
+            "give --robot FILE or --scenario FILE".to_owned(),
+        ));
+    };
+    let robot = load_robot(robot_path)?;
     let model = &robot.model;
     let st = States::new(model, samples);
     let mut data = Data::new(model);
@@ -232,7 +249,7 @@ pub fn compute(args: &BenchArgs) -> Result<BenchReport, CliError> {
     });
     Ok(BenchReport {
         robot: robot.name.clone(),
-        source: args.robot.display().to_string(),
+        source: robot_path.display().to_string(),
         dof: model.dof(),
         samples,
         build: if cfg!(debug_assertions) {
@@ -258,6 +275,17 @@ pub fn compute(args: &BenchArgs) -> Result<BenchReport, CliError> {
 /// # Errors
 /// As [`compute`].
 pub fn run(args: &BenchArgs) -> Result<String, CliError> {
+    if let Some(path) = &args.scenario {
+        let runs = parse_count("--runs", &args.runs)?;
+        let b = crate::bench_scenario::compute(path, runs)?;
+        if args.json {
+            let mut s = serde_json::to_string_pretty(&b)
+                .map_err(|e| CliError::Runtime(format!("cannot serialise the report: {e}")))?;
+            s.push('\n');
+            return Ok(s);
+        }
+        return Ok(crate::bench_scenario::render(&b));
+    }
     let r = compute(args)?;
     if args.json {
         let mut s = serde_json::to_string_pretty(&r)

@@ -1,9 +1,13 @@
 //! `flexjoint`: command-line tool of the flexjoint framework.
 //!
+//! - `flexjoint run SCENARIO --out DIR [--set KEY=VALUE]...`: run a scenario
+//!   and write trace.csv, summary.json and plots;
 //! - `flexjoint inspect FILE --q=LIST [--v=LIST] [--a=LIST] [--json]`: mass
 //!   matrix, Coriolis matrix, gravity vector and inverse dynamics at a state;
 //! - `flexjoint bench --robot FILE [--samples N] [--json]`: time per call of
-//!   the dynamics algorithms.
+//!   the dynamics algorithms; `flexjoint bench --scenario FILE [--runs N]
+//!   [--json]`: time per control period by component, real-time factor and
+//!   integrator accuracy of a scenario.
 //!
 //! Bad input (unreadable or invalid file, wrong option values) prints one
 //! line `error: ...` to stderr and exits with code 2; a runtime failure
@@ -11,8 +15,10 @@
 
 mod args;
 mod bench;
+mod bench_scenario;
 mod error;
 mod inspect;
+mod run;
 mod table;
 
 use std::io::Write;
@@ -27,7 +33,7 @@ use crate::error::CliError;
 #[command(
     name = "flexjoint",
     version,
-    about = "Inspect and benchmark robot models of the flexjoint framework",
+    about = "Run scenarios and inspect and benchmark robot models of the flexjoint framework",
     after_help = "Exit status: 0 on success, 2 for bad input (unreadable or invalid file, bad option \
                   value; one line `error: ...` on stderr), 1 for a runtime failure."
 )]
@@ -39,6 +45,8 @@ struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a scenario: write DIR/trace.csv, DIR/summary.json and plots.
+    Run(run::RunArgs),
     /// Print M(q), C(q, v), G(q) and the inverse dynamics M a + C v + G at one state.
     Inspect(inspect::InspectArgs),
     /// Time rnea, crba, coriolis_matrix and regressor at random states (median ns per call).
@@ -48,6 +56,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Run(a) => run::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Bench(a) => bench::run(a),
     };

@@ -240,15 +240,24 @@ fn inspect_arm7_is_consistent() {
     }
 }
 
-/// The shipped RCMM robot file, while robots/rcmm is being written: skipped
-/// with a note when absent.
+/// The shipped RCMM robot file: the documented structure of its model.
 #[test]
 fn inspect_shipped_rcmm() {
     let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/rcmm.toml");
-    if !f.exists() {
-        eprintln!("note: {} does not exist yet; test skipped", f.display());
-        return;
-    }
+    // upright at q = 0: joint 1 is at an equilibrium of gravity
+    let j0 = stdout_json(&run(&[
+        "inspect",
+        f.to_str().unwrap(),
+        "--q=0,0,0.05",
+        "--json",
+    ]));
+    assert!(floats(&j0["gravity"])[0].abs() < 1e-12, "{}", j0["gravity"]);
+    // the instrument axis passes through the remote centre: its translation
+    // does not couple inertially with the two rotations, and its own entry
+    // is the instrument's mass
+    let m0 = matrix(&j0["mass_matrix"]);
+    assert!(m0[0][2].abs() < 1e-12 && m0[1][2].abs() < 1e-12, "{m0:?}");
+    assert!((m0[2][2] - 0.35).abs() < 1e-12, "{m0:?}");
     let j = stdout_json(&run(&[
         "inspect",
         f.to_str().unwrap(),
@@ -379,4 +388,190 @@ fn bench_json_reports_positive_times() {
     for name in ["rnea", "crba", "coriolis_matrix", "regressor"] {
         assert!(text.contains(name), "{text}");
     }
+}
+
+fn scenario_file(d: &Path, duration: f64, extra: &str) -> PathBuf {
+    let robot = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/rcmm.toml");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/scenarios/closed_loop.toml"),
+    )
+    .unwrap()
+    .replace(
+        "robot = \"../rcmm.toml\"",
+        &format!("robot = {:?}", robot.to_str().unwrap()),
+    )
+    .replace("duration = 20.0", &format!("duration = {duration}"))
+    .replace("after_s = 3.0", "after_s = 0.0");
+    write(d, "scenario.toml", &format!("{text}\n{extra}"))
+}
+
+#[test]
+fn run_writes_trace_summary_and_plots() {
+    let d = dir("run-ok");
+    let f = shipped_scenario("closed_loop.toml");
+    let out_dir = d.join("out");
+    let out = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--set",
+        "duration=1.0",
+        "--set",
+        "metrics.after_s=0.5",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    for key in [
+        "scenario",
+        "duration_s",
+        "wall_time_s",
+        "realtime_factor",
+        "joints",
+        "tracking",
+        "deflection",
+        "deflection_rate",
+        "torque",
+        "observer",
+    ] {
+        assert!(!summary[key].is_null(), "summary lacks {key}");
+    }
+    assert_eq!(summary["duration_s"], 1.0);
+    assert_eq!(floats(&summary["tracking"]["rms"]).len(), 3);
+    let csv = std::fs::read_to_string(out_dir.join("trace.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1002);
+    for p in ["position", "tracking_error", "deflection", "torque"] {
+        for ext in ["png", "svg"] {
+            let f = out_dir.join(format!("{p}.{ext}"));
+            assert!(
+                f.metadata().map(|m| m.len() > 1000).unwrap_or(false),
+                "{}",
+                f.display()
+            );
+        }
+    }
+    // stderr is not a terminal here: no progress bar
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn shipped_scenario(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots/rcmm/scenarios")
+        .join(name)
+}
+
+#[test]
+fn run_bad_input_exits_2() {
+    let d = dir("run-bad");
+    let f = shipped_scenario("closed_loop.toml");
+    let o = d.join("out");
+    let out = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--set",
+        "duration=-2",
+    ]);
+    assert_input_error(&out, &["closed_loop.toml", "duration = -2"]);
+    let out = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--set",
+        "controller.kp=[1,2]",
+    ]);
+    assert_input_error(&out, &["controller.kp", "expected 3 values", "got 2"]);
+    let out = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--set",
+        "observer.kind=\"magic\"",
+    ]);
+    assert_input_error(&out, &["magic"]);
+    let bad = write(&d, "typo.toml", "robot = \"x.toml\"\nduraton = 1\n");
+    let out = run(&["run", bad.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    assert_input_error(&out, &["typo.toml", "duraton"]);
+    let missing = d.join("missing.toml");
+    let out = run(&[
+        "run",
+        missing.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_input_error(&out, &["missing.toml"]);
+}
+
+#[test]
+fn run_divergence_exits_1_and_keeps_outputs() {
+    let d = dir("run-diverge");
+    let f = shipped_scenario("closed_loop.toml");
+    let o = d.join("out");
+    let out = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--set",
+        "bounds.max_abs_q=0.5",
+        "--set",
+        "duration=3",
+        "--set",
+        "metrics.after_s=1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("diverged at t =") && err.contains("joint q1"),
+        "{err}"
+    );
+    let csv = std::fs::read_to_string(o.join("trace.csv")).unwrap();
+    assert!(csv.lines().count() > 10);
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "failed");
+}
+
+#[test]
+fn bench_scenario_json_reports_costs_and_accuracy() {
+    let d = dir("bench-scenario");
+    let f = scenario_file(&d, 0.5, "");
+    let out = run(&[
+        "bench",
+        "--scenario",
+        f.to_str().unwrap(),
+        "--runs",
+        "1",
+        "--json",
+    ]);
+    let j = stdout_json(&out);
+    for key in [
+        "plant_step_ns",
+        "controller_ns",
+        "control_step_ns",
+        "observer_update_ns",
+        "realtime_factor",
+    ] {
+        assert!(j[key].as_f64().unwrap() > 0.0, "{key}: {}", j[key]);
+    }
+    // the recommended integrator is within 1e-6 rad of the converged reference
+    assert!(
+        j["max_abs_error_vs_reference"].as_f64().unwrap() < 1e-6,
+        "{}",
+        j["max_abs_error_vs_reference"]
+    );
 }

@@ -1,0 +1,139 @@
+//! `flexjoint run`: run a scenario and write its trace, summary and plots.
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use clap::Args;
+
+use crate::error::CliError;
+
+/// Arguments of `flexjoint run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Output directory (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Override a scenario value, e.g. `--set duration=5` or
+    /// `--set controller.kp=[1e-3,1e-3,5e-3]` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// A progress bar on stderr, drawn only when stderr is a terminal and the
+/// run has taken longer than a second.
+struct Progress {
+    start: Instant,
+    enabled: bool,
+    drawn: bool,
+}
+
+impl Progress {
+    fn new() -> Self {
+        Self {
+            start: Instant::now(),
+            enabled: std::io::stderr().is_terminal(),
+            drawn: false,
+        }
+    }
+
+    fn update(&mut self, fraction: f64) {
+        if !self.enabled || self.start.elapsed() < Duration::from_secs(1) {
+            return;
+        }
+        let width = 40;
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let filled = ((fraction.clamp(0.0, 1.0) * f64::from(width)) as u32).min(width);
+        let bar: String = (0..width)
+            .map(|i| if i < filled { '#' } else { '-' })
+            .collect();
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let eta = if fraction > 0.0 {
+            elapsed * (1.0 - fraction) / fraction
+        } else {
+            0.0
+        };
+        let mut e = std::io::stderr().lock();
+        let _ = write!(
+            e,
+            "\r[{bar}] {:5.1} %  {elapsed:6.1} s elapsed, {eta:6.1} s left",
+            fraction * 100.0
+        );
+        let _ = e.flush();
+        self.drawn = true;
+    }
+
+    fn finish(&self) {
+        if self.drawn {
+            let mut e = std::io::stderr().lock();
+            let _ = writeln!(e);
+        }
+    }
+}
+
+fn fmt_list(v: &serde_json::Value) -> String {
+    v.as_array()
+        .map(|a| {
+            a.iter()
+                .map(|x| {
+                    x.as_f64()
+                        .map_or_else(|| "?".to_owned(), |f| format!("{f:.3e}"))
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .unwrap_or_default()
+}
+
+/// Runs the scenario; returns the report printed on stdout.
+///
+/// # Errors
+/// [`CliError::Input`] for an invalid scenario, [`CliError::Runtime`] when
+/// the run diverged (after writing what it computed) or an output could
+/// not be written.
+pub fn run(a: &RunArgs) -> Result<String, CliError> {
+    let shown = a.scenario.display().to_string();
+    let (scenario, dir) = flexjoint_scenario::Scenario::from_file(&a.scenario, &a.set)
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    let mut progress = Progress::new();
+    let out = flexjoint_scenario::run(&mut built, &mut |f| progress.update(f))
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    progress.finish();
+    let written = flexjoint_scenario::write_outputs(&a.out, &built, &out, &shown)
+        .map_err(|e| CliError::Runtime(e.to_string()))?;
+    let summary = flexjoint_scenario::summary(&built, &out, &shown);
+    let mut report = String::new();
+    for p in &written {
+        report.push_str(&format!("wrote {}\n", p.display()));
+    }
+    report.push_str(&format!(
+        "{}: {} samples, {:.3} s simulated in {:.3} s wall ({:.0}× real time)\n",
+        shown,
+        out.trace.len(),
+        out.simulated_s(),
+        out.wall_time_s,
+        summary["realtime_factor"].as_f64().unwrap_or(0.0)
+    ));
+    report.push_str(&format!(
+        "tracking rms [rad or m] per joint ({}): {}\n",
+        built.joint_names.join(", "),
+        fmt_list(&summary["tracking"]["rms"])
+    ));
+    report.push_str(&format!(
+        "torque max_abs [N·m]: {}\n",
+        fmt_list(&summary["torque"]["max_abs"])
+    ));
+    if let Some(err) = &out.error {
+        // everything computed so far is written; the failure is a runtime error
+        print!("{report}");
+        return Err(CliError::Runtime(format!(
+            "{shown}: {err} (outputs up to then written to {})",
+            a.out.display()
+        )));
+    }
+    Ok(report)
+}
