@@ -8,16 +8,18 @@
 mod build;
 mod config;
 mod per_joint;
+mod plots;
 mod run;
 mod summary;
 mod trace;
 
 pub use build::{build, mismatched, reset, Built};
 pub use config::{
-    ActuatorConfig, ControllerConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig, PlantKind,
-    Scenario, TrajectoryConfig,
+    ActuatorConfig, ControllerConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig,
+    PlantKind, Scenario, TrajectoryConfig,
 };
 pub use per_joint::PerJoint;
+pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};
 pub use run::{run, summary, write_outputs, RunOutput};
 pub use summary::{Metrics, ObserverMetrics, Stats};
 pub use trace::{Trace, QUANTITIES};

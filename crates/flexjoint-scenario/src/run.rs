@@ -7,6 +7,7 @@ use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
 use serde_json::json;
 
 use crate::build::{reset, Built};
+use crate::plots::write_plots;
 use crate::summary::Metrics;
 use crate::trace::Trace;
 use crate::ScenarioError;
@@ -59,7 +60,12 @@ impl Recorder for WithProgress<'_> {
 pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, ScenarioError> {
     reset(built)?;
     let total = built.loop_config.periods() + 1;
-    let mut trace = Trace::new(&built.robot.model, &built.robot.joints, built.observer.is_some(), total);
+    let mut trace = Trace::new(
+        &built.robot.model,
+        &built.robot.joints,
+        built.observer.is_some(),
+        total,
+    );
     let start = Instant::now();
     let result = {
         let mut rec = WithProgress {
@@ -71,7 +77,10 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
         let mut cl = ClosedLoop {
             plant: &mut built.plant,
             sensors: &mut built.sensors,
-            observer: built.observer.as_mut().map(|o| &mut **o as &mut dyn flexjoint_core::Observer),
+            observer: built
+                .observer
+                .as_mut()
+                .map(|o| &mut **o as &mut dyn flexjoint_core::Observer),
             controller: built.controller.as_mut(),
             trajectory: built.trajectory.as_ref(),
             actuators: &built.actuators,
@@ -130,13 +139,21 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
     v
 }
 
-/// Writes `trace.csv` and `summary.json` into `dir` (created if needed) and
+/// Writes `trace.csv`, `summary.json` and then the figures of
+/// [`write_plots`](crate::write_plots) into `dir` (created if needed) and
 /// returns the paths written.
 ///
 /// # Errors
 /// [`ScenarioError::Output`] naming the file that could not be written.
-pub fn write_outputs(dir: &Path, built: &Built, out: &RunOutput, scenario_file: &str) -> Result<Vec<PathBuf>, ScenarioError> {
-    let werr = |p: &Path, e: &dyn std::fmt::Display| ScenarioError::Output(format!("{}: cannot write: {e}", p.display()));
+pub fn write_outputs(
+    dir: &Path,
+    built: &Built,
+    out: &RunOutput,
+    scenario_file: &str,
+) -> Result<Vec<PathBuf>, ScenarioError> {
+    let werr = |p: &Path, e: &dyn std::fmt::Display| {
+        ScenarioError::Output(format!("{}: cannot write: {e}", p.display()))
+    };
     std::fs::create_dir_all(dir).map_err(|e| werr(dir, &e))?;
     let csv = dir.join("trace.csv");
     {
@@ -146,7 +163,13 @@ pub fn write_outputs(dir: &Path, built: &Built, out: &RunOutput, scenario_file: 
         std::io::Write::flush(&mut w).map_err(|e| werr(&csv, &e))?;
     }
     let js = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary(built, out, scenario_file)).map_err(|e| werr(&js, &e))?;
+    let text = serde_json::to_string_pretty(&summary(built, out, scenario_file))
+        .map_err(|e| werr(&js, &e))?;
     std::fs::write(&js, text + "\n").map_err(|e| werr(&js, &e))?;
-    Ok(vec![csv, js])
+    // Plots last: if they fail, the data is already on disk.
+    let plots =
+        write_plots(dir, &out.trace, &built.scenario.name).map_err(ScenarioError::Output)?;
+    let mut paths = vec![csv, js];
+    paths.extend(plots);
+    Ok(paths)
 }
