@@ -188,7 +188,7 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
             &actuators.max_motor_velocity,
         ),
     ] {
-        if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
+        if let Some(x) = v.iter().find(|x| x.is_nan() || **x <= 0.0) {
             return Err(input(format!("{source}: {k}: {x} must be positive")));
         }
     }
