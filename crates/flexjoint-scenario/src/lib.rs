@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 mod build;
+mod check;
 mod config;
 mod per_joint;
 mod plots;
@@ -14,6 +15,7 @@ mod summary;
 mod trace;
 
 pub use build::{build, mismatched, reset, Built};
+pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use config::{
     ActuatorConfig, ControllerConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig,
     PlantKind, Scenario, TrajectoryConfig,
