@@ -2,6 +2,8 @@
 //!
 //! - `flexjoint run SCENARIO --out DIR [--set KEY=VALUE]...`: run a scenario
 //!   and write trace.csv, summary.json and plots;
+//! - `flexjoint check SCENARIO [--set KEY=VALUE]...`: validate and analyse a
+//!   scenario (exit 1 when a finding has severity error);
 //! - `flexjoint inspect FILE --q=LIST [--v=LIST] [--a=LIST] [--json]`: mass
 //!   matrix, Coriolis matrix, gravity vector and inverse dynamics at a state;
 //! - `flexjoint bench --robot FILE [--samples N] [--json]`: time per call of
@@ -16,6 +18,7 @@
 mod args;
 mod bench;
 mod bench_scenario;
+mod check;
 mod error;
 mod inspect;
 mod run;
@@ -47,6 +50,8 @@ struct Cli {
 enum Command {
     /// Run a scenario: write DIR/trace.csv, DIR/summary.json and plots.
     Run(run::RunArgs),
+    /// Validate and analyse a scenario: stability, time scales, integrator, limits (exit 1 on errors).
+    Check(check::CheckArgs),
     /// Print M(q), C(q, v), G(q) and the inverse dynamics M a + C v + G at one state.
     Inspect(inspect::InspectArgs),
     /// Time rnea, crba, coriolis_matrix and regressor at random states (median ns per call).
@@ -57,6 +62,16 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(a) => run::run(a),
+        Command::Check(a) => check::run(a).and_then(|o| {
+            if o.has_errors {
+                print!("{}", o.text);
+                Err(CliError::Runtime(
+                    "the scenario has error-level findings".to_owned(),
+                ))
+            } else {
+                Ok(o.text)
+            }
+        }),
         Command::Inspect(a) => inspect::run(a),
         Command::Bench(a) => bench::run(a),
     };

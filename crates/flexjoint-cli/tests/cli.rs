@@ -575,3 +575,47 @@ fn bench_scenario_json_reports_costs_and_accuracy() {
         j["max_abs_error_vs_reference"]
     );
 }
+
+#[test]
+fn check_reports_findings_and_exit_codes() {
+    let f = shipped_scenario("closed_loop.toml");
+    let ok = run(&["check", f.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&ok.stdout);
+    assert_eq!(ok.status.code(), Some(0), "{text}");
+    for topic in [
+        "[eigenvalues]",
+        "[time-scale]",
+        "[discrete-stability]",
+        "[integrator]",
+        "[tomei]",
+    ] {
+        assert!(text.contains(topic), "{topic} missing from {text}");
+    }
+    assert!(!text.lines().any(|l| l.starts_with("error")), "{text}");
+    // a 100 Hz loop is beyond the stable control period, and one RK4 step of
+    // 10 ms is outside the integrator's stability region
+    let bad = run(&[
+        "check",
+        f.to_str().unwrap(),
+        "--set",
+        "control_rate_hz=100",
+        "--set",
+        "integrator.step=0.01",
+    ]);
+    let text = String::from_utf8_lossy(&bad.stdout);
+    assert_eq!(bad.status.code(), Some(1), "{text}");
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("error") && l.contains("[discrete-stability]")),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("error") && l.contains("[integrator]")),
+        "{text}"
+    );
+    // invalid input is exit code 2
+    let d = dir("check-bad");
+    let out = run(&["check", d.join("nope.toml").to_str().unwrap()]);
+    assert_input_error(&out, &["nope.toml"]);
+}
