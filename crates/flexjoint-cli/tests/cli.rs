@@ -258,6 +258,14 @@ fn inspect_shipped_rcmm() {
     let m0 = matrix(&j0["mass_matrix"]);
     assert!(m0[0][2].abs() < 1e-12 && m0[1][2].abs() < 1e-12, "{m0:?}");
     assert!((m0[2][2] - 0.35).abs() < 1e-12, "{m0:?}");
+    // and M(0) agrees with the independent numpy evaluation of the URDF in
+    // docs/paper-notes.md §5.4 (printed there to four decimals)
+    let doc = [[0.6357, 0.0205], [0.0205, 0.1679]];
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!((m0[i][j] - doc[i][j]).abs() < 6e-5, "M(0) = {m0:?}");
+        }
+    }
     let j = stdout_json(&run(&[
         "inspect",
         f.to_str().unwrap(),
