@@ -260,10 +260,17 @@ fn inspect_shipped_rcmm() {
     assert!((m0[2][2] - 0.35).abs() < 1e-12, "{m0:?}");
     // and M(0) agrees with the independent numpy evaluation of the URDF in
     // docs/paper-notes.md §5.4 (printed there to four decimals)
+    let jz = stdout_json(&run(&[
+        "inspect",
+        f.to_str().unwrap(),
+        "--q=0,0,0",
+        "--json",
+    ]));
+    let mz = matrix(&jz["mass_matrix"]);
     let doc = [[0.6357, 0.0205], [0.0205, 0.1679]];
     for i in 0..2 {
         for j in 0..2 {
-            assert!((m0[i][j] - doc[i][j]).abs() < 6e-5, "M(0) = {m0:?}");
+            assert!((mz[i][j] - doc[i][j]).abs() < 6e-5, "M(0) = {mz:?}");
         }
     }
     let j = stdout_json(&run(&[

@@ -15,7 +15,9 @@ fn run_file(rel: &str) -> RunOutput {
 
 fn range(x: &[f64]) -> (f64, f64) {
     x.iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        })
 }
 
 #[test]
@@ -28,7 +30,11 @@ fn closed_loop_tracks_and_holds_the_instrument() {
     // sinusoid with an error of a few percent on these soft joints (the
     // adaptive and exact controllers exist to do better), and holds the
     // stiff instrument joint at 5 cm to well under a millimetre
-    assert!(m.tracking.rms[0] < 0.1 && m.tracking.rms[1] < 0.05, "{:?}", m.tracking.rms);
+    assert!(
+        m.tracking.rms[0] < 0.1 && m.tracking.rms[1] < 0.05,
+        "{:?}",
+        m.tracking.rms
+    );
     assert!(m.tracking.max_abs[2] < 1e-4, "{:?}", m.tracking.max_abs);
     // the actuator limits of the scenario are respected
     for (t, lim) in m.torque.max_abs.iter().zip([0.5, 0.2, 0.05]) {
@@ -44,6 +50,9 @@ fn open_loop_moves_the_links_without_running_away() {
     let (lo2, hi2) = range(out.trace.column("q", 1).unwrap());
     // the excitation moves both joints visibly, and the gravity feed-forward
     // keeps them within their joint limits over the 12 s
-    assert!(hi1 - lo1 > 1e-3 && hi2 - lo2 > 1e-2, "q1 [{lo1}, {hi1}], q2 [{lo2}, {hi2}]");
+    assert!(
+        hi1 - lo1 > 1e-3 && hi2 - lo2 > 1e-2,
+        "q1 [{lo1}, {hi1}], q2 [{lo2}, {hi2}]"
+    );
     assert!(lo1 > -1.6 && hi1 < 1.6 && lo2 > -1.05 && hi2 < 1.05);
 }
