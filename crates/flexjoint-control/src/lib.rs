@@ -1,15 +1,35 @@
 //! Controllers for flexible-joint robots, each implementing
 //! [`flexjoint_core::Controller`].
 //!
-//! - [`PdGravity`]: motor-side PD with gravity compensation (Tomei 1991), in
-//!   set-point and tracking forms;
-//! - [`TorqueProfile`]: an open-loop motor torque `τ(t)`, for excitation and
-//!   observer experiments.
+//! | controller | law | reference |
+//! |---|---|---|
+//! | [`AdaptiveController`] | the paper's adaptive law (7)–(8) on the base inertial parameters, with gravity/friction feed-forward and σ̂ | Slotine & Li 1987; the paper |
+//! | [`PdGravity`] | motor-side PD with gravity compensation, set-point and tracking | Tomei 1991 |
+//! | [`SingularPerturbation`] | composite control: rigid-model computed torque + fast deflection-rate damping, optional integral-manifold correction | Spong, Khorasani & Kokotovic 1987 |
+//! | [`ExactTracking`] | exact tracking by static feedback linearisation of the flexible model | Spong 1987 |
+//! | [`TorqueProfile`] | open-loop motor torque `τ(t)`, for excitation and observer experiments | |
+//!
+//! Every controller is built from the controller's view of the robot (a
+//! [`flexjoint_model::Model`] and one [`flexjoint_core::JointParams`] per
+//! joint), gains as `DVector`/`DMatrix` and options; constructors validate
+//! and return [`flexjoint_core::Error`]; `compute` does not allocate.
+//! Equations, stability conditions, gain rules and measured results:
+//! docs/controllers.md.
 
 #![warn(missing_docs)]
 
+mod adaptive;
+mod derivatives;
+mod exact;
+pub mod gains;
+mod linalg;
 mod open_loop;
 mod pd;
+mod singular_perturbation;
 
+pub use adaptive::{AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, Projection};
+pub use derivatives::{friction_along, friction_second_derivative, TorqueCurve, DEFAULT_FD_STEP};
+pub use exact::{ExactGains, ExactOptions, ExactTracking, FrictionCompensation};
 pub use open_loop::{ModelFeedforward, TorqueProfile};
 pub use pd::{PdGravity, PdMode};
+pub use singular_perturbation::{CompositeGains, CompositeOptions, SingularPerturbation};

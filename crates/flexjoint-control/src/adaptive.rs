@@ -1,0 +1,643 @@
+//! The paper's adaptive law, eqs. (7)–(8), written out with its
+//! feed-forward terms, on the base inertial parameters.
+
+use flexjoint_core::{ControlInput, Controller, Error, JointParams, ReferenceSample};
+use flexjoint_model::{gravity, regressor, BaseParameters, Data, Model};
+use nalgebra::{DMatrix, DVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::derivatives::{friction_along, TorqueCurve, DEFAULT_FD_STEP};
+use crate::gains::check_gains;
+use crate::FrictionCompensation;
+
+/// Which plant the law is written for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdaptiveForm {
+    /// The paper's law (7) for elastic joints: motor inertia feed-forward
+    /// `N J q̈_d` and deflection-rate damping `K_v (θ̇ − N q̇)`.
+    #[default]
+    Flexible,
+    /// The rigid-model form (Slotine & Li 1987 with the motor inertia
+    /// `N² J` as a known diagonal inertia): `N J q̈_r` instead of `N J q̈_d`
+    /// and no deflection terms. On a rigid plant (`θ = N q`) with exact
+    /// gravity, friction and state and continuous-time adaptation,
+    /// `V = ½ rᵀ (M + N² J) r + ½ π̃ᵀ Γ⁻¹ π̃` has `V̇ = −rᵀ K_d r`.
+    Rigid,
+}
+
+/// Bounds onto which the adapted base parameters are projected after each
+/// update (component-wise clamping).
+///
+/// With a diagonal Γ the clamp is the projection in the Γ⁻¹-weighted norm
+/// of the Lyapunov function, so it can only decrease `½ π̃ᵀ Γ⁻¹ π̃` when the
+/// true parameters lie inside the box; with a full Γ that guarantee is lost.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Projection {
+    /// No projection.
+    #[default]
+    None,
+    /// `π̂_0,i ± max(fraction · |π̂_0,i|, floor)` around the initial (nominal)
+    /// values; `floor > 0` keeps a box around base parameters that are
+    /// nominally zero.
+    Relative {
+        /// Relative half-width, e.g. 0.5 for ±50 %.
+        fraction: f64,
+        /// Smallest half-width, SI units of each parameter (kg, kg·m, kg·m²).
+        floor: f64,
+    },
+    /// Explicit bounds per base parameter.
+    Box {
+        /// Lower bounds.
+        lower: DVector<f64>,
+        /// Upper bounds.
+        upper: DVector<f64>,
+    },
+}
+
+/// Gains of [`AdaptiveController`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdaptiveGains {
+    /// Λ = diag(λ): sliding-surface slope, 1/s (`r = ė + λ e`).
+    pub lambda: DVector<f64>,
+    /// K_d: link-side gain on `r`, N·m·s/rad (N·s/m).
+    pub kd: DVector<f64>,
+    /// K_v: motor-side damping of `θ̇ − N q̇`, N·m·s/rad (paper eq. 7; the
+    /// link sees the deflection-rate damping `N² K_v`).
+    pub kv: DVector<f64>,
+    /// Γ: adaptation gain, symmetric positive definite, one row and column
+    /// per base parameter.
+    pub gamma: DMatrix<f64>,
+}
+
+/// Options of [`AdaptiveController`]. The defaults are the paper's law with
+/// the spring winding and the motor-damping compensation added; the paper's
+/// literal law is [`AdaptiveOptions::paper`]; the documented RCMM set of
+/// docs/controllers.md also uses `friction = Reference` and a ±50 %
+/// projection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdaptiveOptions {
+    /// Flexible (default) or rigid-model form.
+    pub form: AdaptiveForm,
+    /// Wind the springs for the reference (default true): the motor
+    /// reference is `θ_d = N (q_d + K⁻¹ τ_d)` with the link torque of the
+    /// reference `τ_d = M̂(q_d) q̈_d + Ĉ q̇_d + Ĝ(q_d) + F̂(q̇_d)` (nominal
+    /// model), which adds `N J K⁻¹ τ̈_d` to the motor inertia feed-forward
+    /// and damps `θ̇ − N q̇ − N K⁻¹ τ̇_d` instead of `θ̇ − N q̇`. Flexible
+    /// form only.
+    pub deflection_feedforward: bool,
+    /// Cancel the motor damping with `B θ̂̇` (default true; not in the paper).
+    pub motor_damping_compensation: bool,
+    /// Feed `Ĝ(q̂)/N` forward (default true; ignored with `adapt_gravity`).
+    pub gravity_feedforward: bool,
+    /// Friction feed-forward `F̂/N`: at the estimated velocity `F̂(q̂̇)`
+    /// (default, the paper's Fig. 4), along the reference `F̂(q̇_d)`, or
+    /// none.
+    pub friction: FrictionCompensation,
+    /// Adapt the gravity parameters too (default false): the regressor then
+    /// includes `G` and the base set the parameters gravity reveals.
+    pub adapt_gravity: bool,
+    /// Subtract the observer's σ̂ (default true).
+    pub sigma_correction: bool,
+    /// Parameter projection (default none).
+    pub projection: Projection,
+    /// Step of the directional differences for `τ̇_d, τ̈_d`, s.
+    pub fd_step: f64,
+}
+
+impl Default for AdaptiveOptions {
+    fn default() -> Self {
+        Self {
+            form: AdaptiveForm::Flexible,
+            deflection_feedforward: true,
+            motor_damping_compensation: true,
+            gravity_feedforward: true,
+            friction: FrictionCompensation::State,
+            adapt_gravity: false,
+            sigma_correction: true,
+            projection: Projection::None,
+            fd_step: DEFAULT_FD_STEP,
+        }
+    }
+}
+
+impl AdaptiveOptions {
+    /// The paper's law (7)–(8) as printed, plus the gravity/friction
+    /// feed-forward and σ̂ of Fig. 4: no spring winding in the motor
+    /// reference, no motor-damping compensation.
+    #[must_use]
+    pub fn paper() -> Self {
+        Self {
+            deflection_feedforward: false,
+            motor_damping_compensation: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// The adaptive controller of the paper (eqs. 7–8; Slotine & Li 1987 on
+/// the rigid part), with the terms of Fig. 4 written out:
+///
+/// ```text
+/// e = q̂ − q_d,  q̇_r = q̇_d − Λ e,  q̈_r = q̈_d − Λ (q̂̇ − q̇_d),  r = q̂̇ − q̇_r
+/// τ = N⁻¹ [Y_s(q̂, q̂̇, q̇_r, q̈_r) π̂ + Ĝ(q̂) + F̂(q̂̇) − K_d r]       link side, through the reducer
+///   + N J (q̈_d + K⁻¹ τ̈_d)                                         motor inertia of θ_d
+///   + B θ̂̇                                                          motor damping
+///   − K_v (θ̂̇ − N q̂̇ − N K⁻¹ τ̇_d)                                    deflection-rate damping (7)
+///   − σ̂                                                            EHGO correction (motor side)
+/// π̂_{k+1} = Π(π̂_k − T Γ Y_sᵀ r_k)                                  adaptation (8), per period T
+/// ```
+///
+/// `Y_s π = M(q) q̈_r + C(q, q̇) q̇_r` is the base regressor
+/// ([`flexjoint_model::base_regressor`]) of the model with gravity removed,
+/// so π̂ are base inertial parameters ([`BaseParameters`], Gautier & Khalil
+/// 1990) and gravity and friction come from the identified model, as the
+/// paper prescribes. The velocities are the observer's; no acceleration
+/// is measured (`q̈_r` uses `q̂̇` only). The terms `K⁻¹ τ_d` (spring winding),
+/// `B θ̂̇` are options ([`AdaptiveOptions`]); [`AdaptiveOptions::paper`] drops
+/// them. `Y_s π̂` and `Y_sᵀ r` come from one regressor evaluation per step.
+///
+/// **Lyapunov function** (10) with the parameter error `π̃ = π̂ − π`:
+/// `V = ½ rᵀ M r + ½ π̃ᵀ Γ⁻¹ π̃` (rigid form: `M + N² J`), see
+/// [`AdaptiveController::lyapunov`]. On the rigid plant with the
+/// [`AdaptiveForm::Rigid`] law, `(M + N² J) ṙ + C r = Y_s π̃ − K_d r`, hence
+/// `V̇ = −rᵀ K_d r ≤ 0` by the skew symmetry of `Ṁ − 2C`. On the flexible
+/// plant (11) holds only up to the boundary-layer term `N (J ë_s + K_v ė_s)`
+/// (docs/controllers.md).
+///
+/// **Adaptation scheme**: explicit Euler over the control period T
+/// (`input.dt`): the torque at `t_k` uses `π̂_k`, then
+/// `π̂_{k+1} = Π(π̂_k − T Γ Y_sᵀ(x_k) r_k)` with `Π` the optional box
+/// projection ([`Projection`]).
+#[derive(Debug, Clone)]
+pub struct AdaptiveController {
+    model: Model,
+    data: Data,
+    model_reg: Model,
+    data_reg: Data,
+    base: BaseParameters,
+    joints: Vec<JointParams>,
+    gains: AdaptiveGains,
+    gamma_inv: DMatrix<f64>,
+    options: AdaptiveOptions,
+    k_inv: DVector<f64>,
+    pi0: DVector<f64>,
+    pi_hat: DVector<f64>,
+    lower: DVector<f64>,
+    upper: DVector<f64>,
+    yb: DMatrix<f64>,
+    qr_d: DVector<f64>,
+    qr_dd: DVector<f64>,
+    r: DVector<f64>,
+    y_pi: DVector<f64>,
+    yt_r: DVector<f64>,
+    g_yt_r: DVector<f64>,
+    zero: DVector<f64>,
+    pi_err: DVector<f64>,
+    curve: TorqueCurve,
+}
+
+impl AdaptiveController {
+    /// The regression model: gravity removed unless gravity is adapted.
+    fn regression_model(model: &Model, adapt_gravity: bool) -> Model {
+        let mut m = model.clone();
+        if !adapt_gravity {
+            m.set_gravity(Vector3::zeros());
+        }
+        m
+    }
+
+    /// The base parameter set the controller adapts for `model` (the
+    /// size of Γ is its length; names in [`BaseParameters::names`]).
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] if the regressor fails (not expected).
+    pub fn base_parameters_for(
+        model: &Model,
+        adapt_gravity: bool,
+    ) -> Result<BaseParameters, Error> {
+        BaseParameters::compute(&Self::regression_model(model, adapt_gravity))
+            .map_err(|e| Error::Invalid(format!("base parameters: {e}")))
+    }
+
+    /// The controller on `model` and `joints` (the controller's view of the
+    /// robot, whose base parameters are the initial estimate π̂_0).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for joints, gains or bounds of the wrong
+    /// size (Γ must be `p × p` for the `p` base parameters of
+    /// [`AdaptiveController::base_parameters_for`]);
+    /// [`Error::InvalidParameter`] for invalid joint data, non-positive λ,
+    /// K_d or K_v, a Γ that is not symmetric positive definite (Cholesky),
+    /// projection bounds that do not contain π̂_0 or have zero width, or a
+    /// non-positive difference step.
+    pub fn new(
+        model: Model,
+        joints: Vec<JointParams>,
+        gains: AdaptiveGains,
+        options: AdaptiveOptions,
+    ) -> Result<Self, Error> {
+        let n = model.dof();
+        Error::check_len("controller joints", n, joints.len())?;
+        let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
+        for (j, name) in joints.iter().zip(&names) {
+            j.validate(name)?;
+        }
+        check_gains("controller.lambda", &gains.lambda, n, true)?;
+        check_gains("controller.kd", &gains.kd, n, true)?;
+        check_gains("controller.kv", &gains.kv, n, true)?;
+        Error::check_positive("controller.fd_step", options.fd_step)?;
+
+        let model_reg = Self::regression_model(&model, options.adapt_gravity);
+        let base = BaseParameters::compute(&model_reg)
+            .map_err(|e| Error::Invalid(format!("base parameters: {e}")))?;
+        let p = base.len();
+        let gamma_inv = check_gamma(&gains.gamma, p)?;
+        let pi0 = base
+            .from_standard(&model.inertial_parameters())
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        let (lower, upper) = bounds(&options.projection, &pi0, base.names())?;
+
+        let k_inv = DVector::from_iterator(
+            n,
+            joints
+                .iter()
+                .map(|j| j.stiffness().map_or(0.0, |k| 1.0 / k)),
+        );
+        let data = Data::new(&model);
+        let data_reg = Data::new(&model_reg);
+        Ok(Self {
+            curve: TorqueCurve::new(n, options.fd_step),
+            model,
+            data,
+            model_reg,
+            data_reg,
+            base,
+            joints,
+            gains,
+            gamma_inv,
+            options,
+            k_inv,
+            pi_hat: pi0.clone(),
+            pi0,
+            lower,
+            upper,
+            yb: DMatrix::zeros(n, p),
+            qr_d: DVector::zeros(n),
+            qr_dd: DVector::zeros(n),
+            r: DVector::zeros(n),
+            y_pi: DVector::zeros(n),
+            yt_r: DVector::zeros(p),
+            g_yt_r: DVector::zeros(p),
+            zero: DVector::zeros(n),
+            pi_err: DVector::zeros(p),
+        })
+    }
+
+    /// The adapted base parameters π̂ (names in
+    /// [`AdaptiveController::base`]).
+    #[must_use]
+    pub fn parameters(&self) -> &DVector<f64> {
+        &self.pi_hat
+    }
+
+    /// The initial estimate π̂_0 (the base parameters of the controller's
+    /// model).
+    #[must_use]
+    pub fn initial_parameters(&self) -> &DVector<f64> {
+        &self.pi0
+    }
+
+    /// The base parameter set.
+    #[must_use]
+    pub fn base(&self) -> &BaseParameters {
+        &self.base
+    }
+
+    /// Projection bounds `(lower, upper)` (±∞ without projection).
+    #[must_use]
+    pub fn bounds(&self) -> (&DVector<f64>, &DVector<f64>) {
+        (&self.lower, &self.upper)
+    }
+
+    /// The gains.
+    #[must_use]
+    pub fn gains(&self) -> &AdaptiveGains {
+        &self.gains
+    }
+
+    /// The options.
+    #[must_use]
+    pub fn options(&self) -> &AdaptiveOptions {
+        &self.options
+    }
+
+    /// The base parameters of another model with the same kinematics (e.g.
+    /// the plant's true model), in this controller's base set: `β = P π`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] when the model has another size.
+    pub fn base_parameters_of(&self, model: &Model) -> Result<DVector<f64>, Error> {
+        Error::check_len("model joints", self.model.dof(), model.dof())?;
+        self.base
+            .from_standard(&model.inertial_parameters())
+            .map_err(|e| Error::Invalid(e.to_string()))
+    }
+
+    /// Sets the adapted parameters (e.g. to continue from a previous run).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a wrong length.
+    pub fn set_parameters(&mut self, pi: &DVector<f64>) -> Result<(), Error> {
+        Error::check_len("adapted parameters", self.pi_hat.len(), pi.len())?;
+        self.pi_hat.copy_from(pi);
+        Ok(())
+    }
+
+    /// The Lyapunov function (10) with the parameter error:
+    /// `V = ½ rᵀ M(q) r + ½ π̃ᵀ Γ⁻¹ π̃`, `π̃ = π̂ − β_true`, `r = q̇ − q̇_d + Λ (q − q_d)`,
+    /// for the state `(q, q̇)`, the reference sample and the true base
+    /// parameters `beta_true` (e.g. [`AdaptiveController::base_parameters_of`]
+    /// the plant's model). `M(q) r` is computed from `β_true` through the
+    /// regressor, `Y_s(q, 0, 0, r) β_true`, so only the true base parameters
+    /// are needed. The rigid form adds the motor inertia:
+    /// `½ rᵀ (M + N² J) r`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrongly sized arguments.
+    pub fn lyapunov(
+        &mut self,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        reference: &ReferenceSample,
+        beta_true: &DVector<f64>,
+    ) -> Result<f64, Error> {
+        let n = self.model.dof();
+        Error::check_len("q", n, q.len())?;
+        Error::check_len("q_dot", n, qd.len())?;
+        Error::check_len("true base parameters", self.pi_hat.len(), beta_true.len())?;
+        for i in 0..n {
+            self.r[i] = qd[i] - reference.qd[i] + self.gains.lambda[i] * (q[i] - reference.q[i]);
+        }
+        let mut mr = self.inertia_times(q, beta_true)?;
+        if self.options.adapt_gravity {
+            // the regressor with gravity returns M r + G: remove G
+            let g = self.inertia_times_zero(q, beta_true)?;
+            mr -= g;
+        }
+        let mut v = 0.5 * self.r.dot(&mr);
+        if self.options.form == AdaptiveForm::Rigid {
+            for (i, j) in self.joints.iter().enumerate() {
+                v += 0.5 * j.reflected_inertia() * self.r[i] * self.r[i];
+            }
+        }
+        self.pi_err.copy_from(&self.pi_hat);
+        self.pi_err -= beta_true;
+        v += 0.5 * self.pi_err.dot(&(&self.gamma_inv * &self.pi_err));
+        Ok(v)
+    }
+
+    fn inertia_times(
+        &mut self,
+        q: &DVector<f64>,
+        beta: &DVector<f64>,
+    ) -> Result<DVector<f64>, Error> {
+        regressor(
+            &self.model_reg,
+            &mut self.data_reg,
+            q,
+            &self.zero,
+            &self.zero,
+            &self.r,
+        )
+        .map_err(|e| Error::Invalid(e.to_string()))?;
+        let mut yb = DMatrix::zeros(self.model.dof(), self.base.len());
+        self.base
+            .select(&self.data_reg, &mut yb)
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        Ok(yb * beta)
+    }
+
+    fn inertia_times_zero(
+        &mut self,
+        q: &DVector<f64>,
+        beta: &DVector<f64>,
+    ) -> Result<DVector<f64>, Error> {
+        regressor(
+            &self.model_reg,
+            &mut self.data_reg,
+            q,
+            &self.zero,
+            &self.zero,
+            &self.zero,
+        )
+        .map_err(|e| Error::Invalid(e.to_string()))?;
+        let mut yb = DMatrix::zeros(self.model.dof(), self.base.len());
+        self.base
+            .select(&self.data_reg, &mut yb)
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        Ok(yb * beta)
+    }
+
+    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {
+        let n = self.model.dof();
+        let est = input.estimate;
+        let rf = input.reference;
+        let (q, qd) = (&est.q, &est.qd);
+        let lambda = &self.gains.lambda;
+        for i in 0..n {
+            let e = q[i] - rf.q[i];
+            let ed = qd[i] - rf.qd[i];
+            self.qr_d[i] = rf.qd[i] - lambda[i] * e;
+            self.qr_dd[i] = rf.qdd[i] - lambda[i] * ed;
+            self.r[i] = ed + lambda[i] * e;
+        }
+        regressor(
+            &self.model_reg,
+            &mut self.data_reg,
+            q,
+            qd,
+            &self.qr_d,
+            &self.qr_dd,
+        )
+        .ok()?;
+        self.base.select(&self.data_reg, &mut self.yb).ok()?;
+        self.y_pi.gemv(1.0, &self.yb, &self.pi_hat, 0.0);
+        self.yt_r.gemv_tr(1.0, &self.yb, &self.r, 0.0);
+
+        let flexible = self.options.form == AdaptiveForm::Flexible;
+        let wind = flexible && self.options.deflection_feedforward;
+        if wind {
+            self.curve
+                .evaluate(
+                    &self.model,
+                    &mut self.data,
+                    &rf.q,
+                    &rf.qd,
+                    &rf.qdd,
+                    &rf.q3,
+                    &rf.q4,
+                )
+                .ok()?;
+        }
+        let grav = self.options.gravity_feedforward && !self.options.adapt_gravity;
+        if grav {
+            // into data.gravity(); the curve above used data.tau only
+            gravity(&self.model, &mut self.data, q).ok()?;
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            let nn = j.gear_ratio;
+            let mut link = self.y_pi[i] - self.gains.kd[i] * self.r[i];
+            if grav {
+                link += self.data.gravity()[i];
+            }
+            link += match self.options.friction {
+                FrictionCompensation::State => j.friction.force(qd[i]),
+                FrictionCompensation::Reference => j.friction.force(rf.qd[i]),
+                FrictionCompensation::None => 0.0,
+            };
+            let (dtau_d, ddtau_d) = if wind {
+                let (_, f1, f2) = if self.options.friction == FrictionCompensation::None {
+                    (0.0, 0.0, 0.0)
+                } else {
+                    friction_along(&j.friction, rf.qd[i], rf.qdd[i], rf.q3[i])
+                };
+                (self.curve.first()[i] + f1, self.curve.second()[i] + f2)
+            } else {
+                (0.0, 0.0)
+            };
+            let acc = if flexible { rf.qdd[i] } else { self.qr_dd[i] };
+            let mut u = link / nn + nn * j.motor_inertia * (acc + self.k_inv[i] * ddtau_d)
+                - self.gains.kv[i] * (est.thetad[i] - nn * qd[i] - nn * self.k_inv[i] * dtau_d);
+            if self.options.motor_damping_compensation {
+                u += j.motor_damping * est.thetad[i];
+            }
+            if self.options.sigma_correction {
+                u -= est.sigma[i];
+            }
+            tau[i] = u;
+        }
+
+        // adaptation (8), explicit Euler over the period, then projection
+        self.g_yt_r.gemv(1.0, &self.gains.gamma, &self.yt_r, 0.0);
+        for k in 0..self.pi_hat.len() {
+            let p = self.pi_hat[k] - input.dt * self.g_yt_r[k];
+            self.pi_hat[k] = p.clamp(self.lower[k], self.upper[k]);
+        }
+        Some(())
+    }
+}
+
+/// Checks that Γ is `p × p`, symmetric and positive definite; returns Γ⁻¹.
+fn check_gamma(gamma: &DMatrix<f64>, p: usize) -> Result<DMatrix<f64>, Error> {
+    if gamma.nrows() != p || gamma.ncols() != p {
+        return Err(Error::Invalid(format!(
+            "controller.gamma: expected a {p}×{p} matrix (one row and column per base \
+             parameter), got {}×{}",
+            gamma.nrows(),
+            gamma.ncols()
+        )));
+    }
+    if gamma.iter().any(|x| !x.is_finite()) {
+        return Err(Error::Invalid(
+            "controller.gamma: has a non-finite entry".to_owned(),
+        ));
+    }
+    let scale = gamma.amax().max(f64::MIN_POSITIVE);
+    let asym = (gamma - gamma.transpose()).amax();
+    if asym > 1e-12 * scale {
+        return Err(Error::InvalidParameter {
+            name: "controller.gamma".to_owned(),
+            value: asym,
+            reason: "must be symmetric (this is the largest |Γ_ij − Γ_ji|)".to_owned(),
+        });
+    }
+    let Some(chol) = gamma.clone().cholesky() else {
+        let min_eig = gamma
+            .clone()
+            .symmetric_eigen()
+            .eigenvalues
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        return Err(Error::InvalidParameter {
+            name: "controller.gamma".to_owned(),
+            value: min_eig,
+            reason: "must be positive definite (Cholesky failed; this is its smallest \
+                     eigenvalue)"
+                .to_owned(),
+        });
+    };
+    Ok(chol.inverse())
+}
+
+/// Projection bounds around `pi0`.
+fn bounds(
+    projection: &Projection,
+    pi0: &DVector<f64>,
+    names: &[String],
+) -> Result<(DVector<f64>, DVector<f64>), Error> {
+    let p = pi0.len();
+    match projection {
+        Projection::None => Ok((
+            DVector::from_element(p, f64::NEG_INFINITY),
+            DVector::from_element(p, f64::INFINITY),
+        )),
+        Projection::Relative { fraction, floor } => {
+            Error::check_positive("controller.projection.fraction", *fraction)?;
+            Error::check_non_negative("controller.projection.floor", *floor)?;
+            let mut lo = DVector::zeros(p);
+            let mut hi = DVector::zeros(p);
+            for k in 0..p {
+                let w = (fraction * pi0[k].abs()).max(*floor);
+                if w <= 0.0 {
+                    return Err(Error::InvalidParameter {
+                        name: "controller.projection.floor".to_owned(),
+                        value: *floor,
+                        reason: format!(
+                            "base parameter {k} ({}) is nominally 0, so its box has zero \
+                             width: set a floor > 0",
+                            names[k]
+                        ),
+                    });
+                }
+                lo[k] = pi0[k] - w;
+                hi[k] = pi0[k] + w;
+            }
+            Ok((lo, hi))
+        }
+        Projection::Box { lower, upper } => {
+            Error::check_len("controller.projection.lower", p, lower.len())?;
+            Error::check_len("controller.projection.upper", p, upper.len())?;
+            for k in 0..p {
+                if !(lower[k] <= pi0[k] && pi0[k] <= upper[k]) {
+                    return Err(Error::InvalidParameter {
+                        name: format!("controller.projection bounds [{k}] ({})", names[k]),
+                        value: pi0[k],
+                        reason: format!(
+                            "the nominal value must lie in [{}, {}]",
+                            lower[k], upper[k]
+                        ),
+                    });
+                }
+            }
+            Ok((lower.clone(), upper.clone()))
+        }
+    }
+}
+
+impl Controller for AdaptiveController {
+    fn dof(&self) -> usize {
+        self.model.dof()
+    }
+
+    fn reset(&mut self) {
+        self.pi_hat.copy_from(&self.pi0);
+    }
+
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
+        if self.step(input, tau).is_none() {
+            tau.fill(f64::NAN);
+        }
+    }
+}

@@ -1,0 +1,218 @@
+//! `Controller::compute` of every controller in this crate performs no heap
+//! allocation after construction, on the RCMM and on the 7-DoF arm.
+//!
+//! A counting global allocator wraps the system allocator and counts
+//! allocations only while the current thread has switched counting on, so
+//! the harness's own threads do not interfere. The file holds a single
+//! `#[test]`.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use flexjoint_control::{
+    AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, CompositeGains,
+    CompositeOptions, ExactGains, ExactOptions, ExactTracking, PdGravity, PdMode, Projection,
+    SingularPerturbation,
+};
+use flexjoint_core::{ControlInput, Controller, Estimate, Measurement, ReferenceSample};
+use flexjoint_model::Robot;
+use nalgebra::{DMatrix, DVector};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static ACTIVE: Cell<bool> = const { Cell::new(false) };
+}
+
+fn record() {
+    if ACTIVE.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: defers every operation to `System` unchanged; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        record();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        record();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        record();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    ALLOCATIONS.store(0, Ordering::Relaxed);
+    ACTIVE.with(|a| a.set(true));
+    f();
+    ACTIVE.with(|a| a.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed)
+}
+
+fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
+    let n = robot.model.dof();
+    let (m, j) = (&robot.model, &robot.joints);
+    let all = |x: f64| DVector::from_element(n, x);
+    let mut out: Vec<(String, Box<dyn Controller>)> = Vec::new();
+    for (name, adapt_gravity, form, projection) in [
+        ("adaptive", false, AdaptiveForm::Flexible, Projection::None),
+        (
+            "adaptive (projection)",
+            false,
+            AdaptiveForm::Flexible,
+            Projection::Relative {
+                fraction: 0.5,
+                floor: 0.01,
+            },
+        ),
+        (
+            "adaptive (rigid, gravity adapted)",
+            true,
+            AdaptiveForm::Rigid,
+            Projection::None,
+        ),
+    ] {
+        let p = AdaptiveController::base_parameters_for(m, adapt_gravity)
+            .unwrap()
+            .len();
+        let c = AdaptiveController::new(
+            m.clone(),
+            j.clone(),
+            AdaptiveGains {
+                lambda: all(5.0),
+                kd: all(2.0),
+                kv: all(1e-4),
+                gamma: DMatrix::identity(p, p),
+            },
+            AdaptiveOptions {
+                form,
+                adapt_gravity,
+                projection,
+                ..AdaptiveOptions::default()
+            },
+        )
+        .unwrap();
+        out.push((name.to_owned(), Box::new(c)));
+    }
+    let paper = AdaptiveController::new(
+        m.clone(),
+        j.clone(),
+        AdaptiveGains {
+            lambda: all(5.0),
+            kd: all(100.0),
+            kv: all(10.0),
+            gamma: DMatrix::identity(
+                AdaptiveController::base_parameters_for(m, false)
+                    .unwrap()
+                    .len(),
+                AdaptiveController::base_parameters_for(m, false)
+                    .unwrap()
+                    .len(),
+            ),
+        },
+        AdaptiveOptions::paper(),
+    )
+    .unwrap();
+    out.push(("adaptive (paper)".to_owned(), Box::new(paper)));
+    for mode in [PdMode::SetPoint, PdMode::Tracking] {
+        let c = PdGravity::new(m.clone(), j.clone(), all(2e-3), all(1e-4), mode).unwrap();
+        out.push((format!("pd {mode:?}"), Box::new(c)));
+    }
+    for manifold_correction in [false, true] {
+        let c = SingularPerturbation::new(
+            m.clone(),
+            j.clone(),
+            CompositeGains {
+                kp: all(10.0),
+                kd: all(6.0),
+                kv: all(0.1),
+            },
+            CompositeOptions {
+                manifold_correction,
+                ..CompositeOptions::default()
+            },
+        )
+        .unwrap();
+        out.push((
+            format!("singular perturbation (correction {manifold_correction})"),
+            Box::new(c),
+        ));
+    }
+    for gains in [
+        ExactGains::from_omega(&all(20.0)),
+        ExactGains::with_integral_from_omega(&all(20.0)),
+    ] {
+        let integral = gains.ki.is_some();
+        let c = ExactTracking::new(m.clone(), j.clone(), gains, ExactOptions::default()).unwrap();
+        out.push((format!("exact (integral {integral})"), Box::new(c)));
+    }
+    out
+}
+
+#[test]
+fn compute_does_not_allocate() {
+    // the counter counts
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    for file in ["rcmm/rcmm.toml", "arm7/arm7.toml"] {
+        let robot = Robot::from_file(root.join(file)).unwrap();
+        let n = robot.model.dof();
+        let mut est = Estimate::zeros(n);
+        let mut r = ReferenceSample::zeros(n);
+        let y = Measurement::zeros(n);
+        let mut tau = DVector::zeros(n);
+        for (name, mut c) in controllers(&robot) {
+            let mut step = |k: usize, c: &mut Box<dyn Controller>| {
+                #[allow(clippy::cast_precision_loss)]
+                let t = k as f64 * 1e-3;
+                for i in 0..n {
+                    #[allow(clippy::cast_precision_loss)]
+                    let s = (t + i as f64).sin();
+                    r.q[i] = 0.3 * s;
+                    r.qd[i] = 0.3 * (t + 0.5).cos();
+                    r.qdd[i] = -0.3 * s;
+                    r.q3[i] = 0.1;
+                    r.q4[i] = -0.1;
+                    est.q[i] = 0.3 * s + 0.01;
+                    est.qd[i] = 0.2 - 0.1 * s;
+                    est.theta[i] = robot.joints[i].gear_ratio * (est.q[i] + 1e-3);
+                    est.thetad[i] = robot.joints[i].gear_ratio * est.qd[i] * 1.01;
+                    est.sigma[i] = 1e-4 * s;
+                }
+                c.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut tau);
+            };
+            step(0, &mut c);
+            let a = allocations(|| {
+                for k in 1..200 {
+                    step(k, &mut c);
+                }
+            });
+            assert_eq!(a, 0, "{file}: {name} allocated {a} times in 199 steps");
+            assert!(tau.iter().all(|x| x.is_finite()), "{file}: {name}: {tau}");
+            c.reset();
+        }
+    }
+}
