@@ -1,7 +1,9 @@
 //! Criterion benchmarks of the dynamics algorithms.
 //!
-//! - `arm7/*`: rnea, crba, gravity, coriolis_matrix and regressor on the
-//!   7-DoF arm of robots/arm7/arm7.urdf;
+//! - `arm7/*`, `rcmm/*`: forward_kinematics, rnea, crba,
+//!   mass_matrix_and_bias, gravity, coriolis_matrix and regressor on the
+//!   7-DoF arm of robots/arm7/arm7.urdf and the 3-DoF RCMM of
+//!   robots/rcmm/rcmm.urdf;
 //! - `chain_rnea/N`, `chain_crba/N`: rnea and crba on generated serial
 //!   chains of N = 3 … 30 links, to show how the cost grows with the number
 //!   of joints.
@@ -16,7 +18,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use flexjoint_model::{coriolis_matrix, crba, gravity, regressor, rnea, Data, Model, SplitMix64};
+use flexjoint_model::{
+    coriolis_matrix, crba, forward_kinematics, gravity, mass_matrix_and_bias, regressor, rnea,
+    Data, Model, SplitMix64,
+};
 use nalgebra::DVector;
 
 /// Number of precomputed random states cycled through.
@@ -89,18 +94,28 @@ fn chain_urdf(n: usize) -> String {
     s + "</robot>"
 }
 
-fn arm7(c: &mut Criterion) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/arm7/arm7.urdf");
-    let model = Model::from_urdf_file(&path).expect("robots/arm7/arm7.urdf loads");
-    assert_eq!(model.dof(), 7);
+/// Every algorithm on the robot of `urdf` (relative to the workspace root),
+/// in the benchmark group `name`.
+fn robot(c: &mut Criterion, name: &str, urdf: &str, dof: usize) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(urdf);
+    let model = Model::from_urdf_file(&path).expect("robot URDF loads");
+    assert_eq!(model.dof(), dof);
     let st = States::new(&model);
     let mut data = Data::new(&model);
-    let mut g = c.benchmark_group("arm7");
+    let mut g = c.benchmark_group(name);
     let mut k = 0usize;
     let mut next = || {
         k = (k + 1) % STATES;
         k
     };
+    g.bench_function("forward_kinematics", |b| {
+        b.iter(|| {
+            let s = next();
+            let _ = black_box(forward_kinematics(&model, &mut data, &st.q[s]));
+        });
+    });
     g.bench_function("rnea", |b| {
         b.iter(|| {
             let s = next();
@@ -111,6 +126,12 @@ fn arm7(c: &mut Criterion) {
         b.iter(|| {
             let s = next();
             let _ = black_box(crba(&model, &mut data, &st.q[s]));
+        });
+    });
+    g.bench_function("mass_matrix_and_bias", |b| {
+        b.iter(|| {
+            let s = next();
+            let _ = black_box(mass_matrix_and_bias(&model, &mut data, &st.q[s], &st.v[s]));
         });
     });
     g.bench_function("gravity", |b| {
@@ -134,6 +155,14 @@ fn arm7(c: &mut Criterion) {
         });
     });
     g.finish();
+}
+
+fn arm7(c: &mut Criterion) {
+    robot(c, "arm7", "robots/arm7/arm7.urdf", 7);
+}
+
+fn rcmm(c: &mut Criterion) {
+    robot(c, "rcmm", "robots/rcmm/rcmm.urdf", 3);
 }
 
 fn chains(c: &mut Criterion) {
@@ -183,6 +212,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = arm7, chains
+    targets = arm7, rcmm, chains
 }
 criterion_main!(benches);

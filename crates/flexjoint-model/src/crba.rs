@@ -2,7 +2,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::kinematics::forward_kinematics;
+use crate::data::body_and_parent_mut;
+use crate::error::check_len;
+use crate::kinematics::{joint_sin_cos, place_all, world_inertia};
 use crate::{Data, Model, ModelError};
 
 /// Mass matrix `M(q)` by the composite-rigid-body algorithm (Featherstone
@@ -17,28 +19,46 @@ pub fn crba<'a>(
     data: &'a mut Data,
     q: &DVector<f64>,
 ) -> Result<&'a DMatrix<f64>, ModelError> {
-    forward_kinematics(model, data, q)?;
-    composite_mass_matrix(model, data);
+    check_len("q", model.dof(), q.len())?;
+    joint_sin_cos(model, data, q);
+    place_all(model, data, q);
+    for (c, b) in model.cache().iter().zip(&mut data.bodies) {
+        b.composite = world_inertia(c, &b.rot, &b.pos).0;
+    }
+    // composite inertias, leaves first
+    for (i, c) in model.cache().iter().enumerate().rev() {
+        let (b, parent) = body_and_parent_mut(&mut data.bodies, i, c.parent);
+        if let Some(p) = parent {
+            p.composite = p.composite.add(&b.composite);
+        }
+    }
+    mass_matrix_from_composites(model, data);
     Ok(&data.mass_matrix)
 }
 
-/// Mass matrix from the world inertias already in `data`.
-pub(crate) fn composite_mass_matrix(model: &Model, data: &mut Data) {
+/// `M_ij = S_j · (I^c_i S_i)` for every body `i` and its ancestors `j` (zero
+/// for the other pairs) from the composite inertias in the bodies'
+/// `composite`.
+pub(crate) fn mass_matrix_from_composites(model: &Model, data: &mut Data) {
     let n = model.dof();
-    data.ic.copy_from_slice(&data.iw);
-    for i in (0..n).rev() {
-        if let Some(p) = model.bodies()[i].parent {
-            let ci = data.ic[i];
-            data.ic[p] = data.ic[p].add(&ci);
-        }
-    }
-    data.mass_matrix.fill(0.0);
-    for i in 0..n {
-        let f = data.ic[i].mul_motion(&data.s[i]);
-        for j in model.ancestors(i) {
-            let m = data.s[j].dot(&f);
-            data.mass_matrix[(i, j)] = m;
-            data.mass_matrix[(j, i)] = m;
+    let cache = model.cache();
+    let m = data.mass_matrix.as_mut_slice();
+    for (i, b) in data.bodies.iter().enumerate() {
+        let f = b.composite.mul_motion(&b.s);
+        m[i + n * i] = b.s.dot(&f);
+        // j < i: M_ij = M_ji = S_j · f for the ancestors of i, zero for the
+        // other bodies (every entry is written, so no clearing is needed)
+        let mut ancestor = cache[i].parent;
+        for (j, bj) in data.bodies[..i].iter().enumerate().rev() {
+            let mij = if j == ancestor {
+                ancestor = cache[j].parent;
+                bj.s.dot(&f)
+            } else {
+                0.0
+            };
+            // column-major n × n
+            m[i + n * j] = mij;
+            m[j + n * i] = mij;
         }
     }
 }
@@ -56,7 +76,7 @@ pub fn mass_matrix_and_bias(
     q: &DVector<f64>,
     v: &DVector<f64>,
 ) -> Result<(), ModelError> {
-    crate::rnea::bias_forces(model, data, q, v)?;
-    composite_mass_matrix(model, data);
+    crate::rnea::bias_forces_and_composites(model, data, q, v)?;
+    mass_matrix_from_composites(model, data);
     Ok(())
 }

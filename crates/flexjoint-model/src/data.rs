@@ -1,6 +1,6 @@
 //! The preallocated workspace of the dynamics algorithms.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::spatial::{Force, Motion, RigidInertia};
 use crate::Model;
@@ -13,30 +13,11 @@ use crate::Model;
 /// algorithms return.
 #[derive(Debug, Clone)]
 pub struct Data {
-    /// Body orientations in the world frame.
-    pub(crate) rot: Vec<Matrix3<f64>>,
-    /// Body-frame origins in the world frame.
-    pub(crate) pos: Vec<Vector3<f64>>,
-    /// Joint motion subspaces in world coordinates.
-    pub(crate) s: Vec<Motion>,
-    /// Body inertias in world coordinates.
-    pub(crate) iw: Vec<RigidInertia>,
-    /// Composite (subtree) inertias.
-    pub(crate) ic: Vec<RigidInertia>,
-    /// Body velocities.
-    pub(crate) v: Vec<Motion>,
-    /// Body accelerations (or reference accelerations).
-    pub(crate) a: Vec<Motion>,
-    /// Reference velocities of the Slotine–Li regressor.
-    pub(crate) vr: Vec<Motion>,
-    /// Body forces.
-    pub(crate) f: Vec<Force>,
-    /// Time derivative of the motion subspaces, v_i × S_i.
-    pub(crate) sdot: Vec<Motion>,
-    /// Composite 6×6 inertias for the Coriolis matrix.
-    pub(crate) icm: Vec<Matrix6<f64>>,
-    /// Composite `Σ v_i ×* I_i` for the Coriolis matrix.
-    pub(crate) bc: Vec<Matrix6<f64>>,
+    /// Per-body quantities, one entry per body (array of structures, so that
+    /// a body and its parent are reached with one bounds check each).
+    pub(crate) bodies: Vec<BodyState>,
+    /// Composite `Σ v_i ×* I_i` of the Coriolis matrix, per body.
+    pub(crate) cross_inertia: Vec<CrossInertia>,
     pub(crate) tau: DVector<f64>,
     pub(crate) gravity: DVector<f64>,
     pub(crate) mass_matrix: DMatrix<f64>,
@@ -45,24 +26,68 @@ pub struct Data {
     pub(crate) base_regressor: DMatrix<f64>,
 }
 
+/// The world-frame quantities of one body.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct BodyState {
+    /// `(sin q_i, cos q_i)` of a revolute joint, see
+    /// [`joint_sin_cos`](crate::kinematics::joint_sin_cos).
+    pub(crate) sin_cos: (f64, f64),
+    /// Orientation `R_i` of the body frame.
+    pub(crate) rot: Matrix3<f64>,
+    /// Origin `p_i` of the body frame.
+    pub(crate) pos: Vector3<f64>,
+    /// Joint motion subspace `S_i`.
+    pub(crate) s: Motion,
+    /// Body inertia about the world origin (written by the algorithms that
+    /// keep it: `forward_kinematics` and those built on `velocities`).
+    pub(crate) inertia: RigidInertia,
+    /// Composite (subtree) inertia; the CRBA first stores the body inertia
+    /// here and accumulates it in place.
+    pub(crate) composite: RigidInertia,
+    /// Velocity `v_i`.
+    pub(crate) v: Motion,
+    /// Acceleration (or reference acceleration) `a_i`.
+    pub(crate) a: Motion,
+    /// Reference velocity `v_ri` of the Slotine–Li regressor.
+    pub(crate) vr: Motion,
+    /// Force `f_i` (accumulated over the subtree by the backward passes).
+    pub(crate) f: Force,
+    /// `Ṡ_i = v_i × S_i`.
+    pub(crate) sdot: Motion,
+}
+
+/// The 6×6 matrix `B = Σ v_i ×* I_i` of the Coriolis matrix in 3×3 blocks.
+///
+/// With `v = [ω; u]` and `I = (m, h, Ī)`,
+/// `v ×* I = [[ω×Ī − u×h×, P + m u×], [−P, m ω×]]` with `P = ω× h×`, so a
+/// sum of them is held as `B₁₁ = Σ (ω×Ī − u×h×)`, `P = Σ ω×h×`,
+/// `μ_u = Σ m u` and `μ_ω = Σ m ω` (`x×` the cross-product matrix of `x`).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct CrossInertia {
+    /// Upper-left block `B₁₁`.
+    pub(crate) b11: Matrix3<f64>,
+    /// `P = Σ ω×h×`.
+    pub(crate) p: Matrix3<f64>,
+    /// `Σ m u`.
+    pub(crate) mu: Vector3<f64>,
+    /// `Σ m ω`.
+    pub(crate) mw: Vector3<f64>,
+}
+
 impl Data {
     /// Allocates a workspace for `model`.
     #[must_use]
     pub fn new(model: &Model) -> Self {
         let n = model.dof();
         Self {
-            rot: vec![Matrix3::identity(); n],
-            pos: vec![Vector3::zeros(); n],
-            s: vec![Motion::zero(); n],
-            iw: vec![RigidInertia::zero(); n],
-            ic: vec![RigidInertia::zero(); n],
-            v: vec![Motion::zero(); n],
-            a: vec![Motion::zero(); n],
-            vr: vec![Motion::zero(); n],
-            f: vec![Force::zero(); n],
-            sdot: vec![Motion::zero(); n],
-            icm: vec![Matrix6::zeros(); n],
-            bc: vec![Matrix6::zeros(); n],
+            bodies: vec![
+                BodyState {
+                    rot: Matrix3::identity(),
+                    ..BodyState::default()
+                };
+                n
+            ],
+            cross_inertia: vec![CrossInertia::default(); n],
             tau: DVector::zeros(n),
             gravity: DVector::zeros(n),
             mass_matrix: DMatrix::zeros(n, n),
@@ -111,12 +136,36 @@ impl Data {
     /// World orientation of body `i` after the last kinematics update.
     #[must_use]
     pub fn body_rotation(&self, i: usize) -> &Matrix3<f64> {
-        &self.rot[i]
+        &self.bodies[i].rot
     }
 
     /// World position of body `i`'s frame origin after the last kinematics update.
     #[must_use]
     pub fn body_position(&self, i: usize) -> &Vector3<f64> {
-        &self.pos[i]
+        &self.bodies[i].pos
     }
+}
+
+/// Body `i` and, unless `parent` is [`ROOT`](crate::model::ROOT), its parent
+/// (which precedes it).
+#[inline(always)]
+pub(crate) fn body_and_parent(
+    bodies: &mut [BodyState],
+    i: usize,
+    parent: usize,
+) -> (&mut BodyState, Option<&BodyState>) {
+    let (done, rest) = bodies.split_at_mut(i);
+    (&mut rest[0], done.get(parent))
+}
+
+/// Body `i` and, unless `parent` is [`ROOT`](crate::model::ROOT), its parent,
+/// both mutable (for the backward passes).
+#[inline(always)]
+pub(crate) fn body_and_parent_mut(
+    bodies: &mut [BodyState],
+    i: usize,
+    parent: usize,
+) -> (&mut BodyState, Option<&mut BodyState>) {
+    let (done, rest) = bodies.split_at_mut(i);
+    (&mut rest[0], done.get_mut(parent))
 }

@@ -1,10 +1,12 @@
 //! Recursive Newton–Euler inverse dynamics and the gravity vector.
 
-use nalgebra::DVector;
+use nalgebra::{DVector, Vector3};
 
+use crate::data::{body_and_parent, body_and_parent_mut, BodyState};
 use crate::error::check_len;
-use crate::kinematics::velocities;
-use crate::spatial::Motion;
+use crate::kinematics::{joint_sin_cos, place_all, world_com, world_inertia};
+use crate::model::BodyCache;
+use crate::spatial::{mul3, tr_mul3, Force, Motion};
 use crate::{Data, Model, ModelError};
 
 /// Inverse dynamics `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` by the recursive
@@ -14,6 +16,12 @@ use crate::{Data, Model, ModelError};
 /// with `a_0 = −g` (gravity as a fictitious base acceleration);
 /// `f_i = I_i a_i + v_i ×* I_i v_i`. Backward pass: `τ_i = S_iᵀ f_i`,
 /// `f_λ += f_i`. The result is also in [`Data::tau`].
+///
+/// The body force is evaluated about the world centre of mass `c`, with
+/// the rotational inertia `I_c` in the body frame so that it need not be
+/// rotated: `F = m (a_O + α × c + ω × (v_O + ω × c))` and
+/// `n = R (I_c α_b + ω_b × I_c ω_b) + c × F` with `ω_b = Rᵀ ω`, `α_b = Rᵀ α`
+/// (`v = [ω; v_O]`, `a = [α; a_O]`).
 ///
 /// # Errors
 /// [`ModelError::DimensionMismatch`] when `q`, `v` or `a` does not have `dof`
@@ -25,63 +33,142 @@ pub fn rnea<'a>(
     v: &DVector<f64>,
     a: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, ModelError> {
-    check_len("a", model.dof(), a.len())?;
-    velocities(model, data, q, v)?;
-    let a0 = Motion {
-        w: nalgebra::Vector3::zeros(),
-        v: -model.gravity(),
-    };
-    for (i, b) in model.bodies().iter().enumerate() {
-        let ap = b.parent.map_or(a0, |p| data.a[p]);
-        let sd = data.v[i].cross_motion(&data.s[i]);
-        data.a[i] = ap.axpy(a[i], &data.s[i]).axpy(v[i], &sd);
-        let h = data.iw[i].mul_motion(&data.v[i]);
-        data.f[i] = data.iw[i]
-            .mul_motion(&data.a[i])
-            .add(&data.v[i].cross_force(&h));
+    let n = model.dof();
+    check_len("a", n, a.len())?;
+    check_len("v", n, v.len())?;
+    check_len("q", n, q.len())?;
+    joint_sin_cos(model, data, q);
+    let a0 = base_acceleration(model);
+    place_all(model, data, q);
+    let (v, a) = (v.as_slice(), a.as_slice());
+    for (i, c) in model.cache().iter().enumerate() {
+        let (b, parent) = body_and_parent(&mut data.bodies, i, c.parent);
+        propagate(parent, b, v[i], Some(a[i]), &a0);
     }
-    backward(model, data);
+    for (c, b) in model.cache().iter().zip(&mut data.bodies) {
+        b.f = body_force(c, b);
+    }
+    backward::<false>(model, data);
     Ok(&data.tau)
 }
 
-/// `C(q, q̇) q̇ + G(q)` into `data.tau` (RNEA with `q̈ = 0`).
-pub(crate) fn bias_forces(
+/// `C(q, q̇) q̇ + G(q)` into `data.tau` (RNEA with `q̈ = 0`) and the
+/// composite inertias `I^c_i` into the bodies' `composite` (accumulated in
+/// the backward pass of the forces), for
+/// [`mass_matrix_and_bias`](crate::mass_matrix_and_bias).
+pub(crate) fn bias_forces_and_composites(
     model: &Model,
     data: &mut Data,
     q: &DVector<f64>,
     v: &DVector<f64>,
 ) -> Result<(), ModelError> {
-    velocities(model, data, q, v)?;
-    let a0 = Motion {
-        w: nalgebra::Vector3::zeros(),
-        v: -model.gravity(),
-    };
-    for (i, b) in model.bodies().iter().enumerate() {
-        let ap = b.parent.map_or(a0, |p| data.a[p]);
-        let sd = data.v[i].cross_motion(&data.s[i]);
-        data.a[i] = ap.axpy(v[i], &sd);
-        let h = data.iw[i].mul_motion(&data.v[i]);
-        data.f[i] = data.iw[i]
-            .mul_motion(&data.a[i])
-            .add(&data.v[i].cross_force(&h));
+    let n = model.dof();
+    check_len("v", n, v.len())?;
+    check_len("q", n, q.len())?;
+    joint_sin_cos(model, data, q);
+    let a0 = base_acceleration(model);
+    place_all(model, data, q);
+    let v = v.as_slice();
+    for (i, c) in model.cache().iter().enumerate() {
+        let (b, parent) = body_and_parent(&mut data.bodies, i, c.parent);
+        propagate(parent, b, v[i], None, &a0);
     }
-    backward(model, data);
+    for (c, b) in model.cache().iter().zip(&mut data.bodies) {
+        let (iw, icw, cw) = world_inertia(c, &b.rot, &b.pos);
+        b.composite = iw;
+        let n_c = mul3(&icw, &b.a.w) + b.v.w.cross(&mul3(&icw, &b.v.w));
+        b.f = force_from_com(c.mass, &cw, &b.v, &b.a, &n_c);
+    }
+    backward::<true>(model, data);
     Ok(())
 }
 
-/// `τ_i = S_iᵀ f_i` with the forces accumulated from the leaves.
-fn backward(model: &Model, data: &mut Data) {
-    for i in (0..model.dof()).rev() {
-        data.tau[i] = data.s[i].dot(&data.f[i]);
-        if let Some(p) = model.bodies()[i].parent {
-            let fi = data.f[i];
-            data.f[p] = data.f[p].add(&fi);
+/// The fictitious base acceleration `a_0 = [0; −g]`.
+#[inline]
+fn base_acceleration(model: &Model) -> Motion {
+    Motion {
+        w: Vector3::zeros(),
+        v: -model.gravity(),
+    }
+}
+
+/// Velocity `b.v = v_λ + S q̇` and acceleration
+/// `b.a = a_λ + v_λ × S q̇ (+ S q̈)` of a body (`v_λ × S = v × S`; the root
+/// has `v = 0`, `a = a_0`).
+#[inline(always)]
+pub(crate) fn propagate(
+    parent: Option<&BodyState>,
+    b: &mut BodyState,
+    qd: f64,
+    qdd: Option<f64>,
+    a0: &Motion,
+) {
+    let dv = b.s.scale(qd);
+    let (v, a) = match parent {
+        None => (dv, *a0),
+        Some(p) => (p.v.add(&dv), p.a.add(&p.v.cross_motion(&dv))),
+    };
+    b.v = v;
+    b.a = match qdd {
+        Some(qdd) => a.axpy(qdd, &b.s),
+        None => a,
+    };
+}
+
+/// Body force `f = I a + v ×* I v` from the pose, velocity and acceleration
+/// in `b`, about the world centre of mass with the body-frame `I_c` (see
+/// [`rnea`]).
+#[inline(always)]
+fn body_force(c: &BodyCache, b: &BodyState) -> Force {
+    let cw = world_com(c, &b.rot, &b.pos);
+    let (wb, ab) = (tr_mul3(&b.rot, &b.v.w), tr_mul3(&b.rot, &b.a.w));
+    let n_c = mul3(&b.rot, &(mul3(&c.i_c, &ab) + wb.cross(&mul3(&c.i_c, &wb))));
+    force_from_com(c.mass, &cw, &b.v, &b.a, &n_c)
+}
+
+/// Spatial force about the world origin of a body of mass `m` with world
+/// centre of mass `c`, moving with `v = [ω; v_O]`, `a = [α; a_O]`, whose
+/// moment about `c` is `n_c`: `F = m (a_O + α × c + ω × (v_O + ω × c))`,
+/// `n = n_c + c × F`.
+#[inline(always)]
+pub(crate) fn force_from_com(
+    m: f64,
+    c: &Vector3<f64>,
+    v: &Motion,
+    a: &Motion,
+    n_c: &Vector3<f64>,
+) -> Force {
+    let vc = v.v + v.w.cross(c);
+    let f = (a.v + a.w.cross(c) + v.w.cross(&vc)) * m;
+    Force {
+        n: n_c + c.cross(&f),
+        f,
+    }
+}
+
+/// `τ_i = S_iᵀ f_i` with the forces accumulated from the leaves (and, if
+/// `COMPOSITE`, the composite inertias `I^c_λ += I^c_i` in the same pass).
+#[inline(always)]
+fn backward<const COMPOSITE: bool>(model: &Model, data: &mut Data) {
+    let tau = data.tau.as_mut_slice();
+    for (i, c) in model.cache().iter().enumerate().rev() {
+        let (b, parent) = body_and_parent_mut(&mut data.bodies, i, c.parent);
+        tau[i] = b.s.dot(&b.f);
+        if let Some(p) = parent {
+            p.f = p.f.add(&b.f);
+            if COMPOSITE {
+                p.composite = p.composite.add(&b.composite);
+            }
         }
     }
 }
 
 /// Gravity vector `G(q) = ∂U/∂q`, the torques that hold the robot still;
 /// RNEA with `q̇ = q̈ = 0`. The result is also in [`Data::gravity`].
+///
+/// With `a_i = a_0 = [0; −g]` the body force is `f_i = [h_i × (−g); −m_i g]`
+/// (`h_i = m_i c_i`, world centre of mass `c_i`): only the centres of mass
+/// are needed, not the rotational inertias.
 ///
 /// # Errors
 /// [`ModelError::DimensionMismatch`] for a wrongly sized `q`.
@@ -90,15 +177,18 @@ pub fn gravity<'a>(
     data: &'a mut Data,
     q: &DVector<f64>,
 ) -> Result<&'a DVector<f64>, ModelError> {
-    crate::kinematics::forward_kinematics(model, data, q)?;
-    let a0 = Motion {
-        w: nalgebra::Vector3::zeros(),
-        v: -model.gravity(),
-    };
-    for i in 0..model.dof() {
-        data.f[i] = data.iw[i].mul_motion(&a0);
+    check_len("q", model.dof(), q.len())?;
+    joint_sin_cos(model, data, q);
+    let up = -model.gravity();
+    place_all(model, data, q);
+    for (c, b) in model.cache().iter().zip(&mut data.bodies) {
+        let h = world_com(c, &b.rot, &b.pos) * c.mass;
+        b.f = Force {
+            n: h.cross(&up),
+            f: up * c.mass,
+        };
     }
-    backward(model, data);
+    backward::<false>(model, data);
     data.gravity.copy_from(&data.tau);
     Ok(&data.gravity)
 }

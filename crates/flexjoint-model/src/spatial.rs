@@ -236,7 +236,7 @@ impl RigidInertia {
     #[must_use]
     pub fn mul_motion(&self, m: &Motion) -> Force {
         Force {
-            n: self.i_o * m.w + self.h.cross(&m.v),
+            n: mul3(&self.i_o, &m.w) + self.h.cross(&m.v),
             f: m.v * self.mass - self.h.cross(&m.w),
         }
     }
@@ -284,6 +284,27 @@ impl RigidInertia {
             i_o: Matrix3::new(p[4], p[5], p[7], p[5], p[6], p[8], p[7], p[8], p[9]),
         }
     }
+}
+
+/// `m v` written out row by row (compiles to fewer instructions than the
+/// generic product in the kernels).
+#[inline(always)]
+pub(crate) fn mul3(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        m.m11 * v.x + m.m12 * v.y + m.m13 * v.z,
+        m.m21 * v.x + m.m22 * v.y + m.m23 * v.z,
+        m.m31 * v.x + m.m32 * v.y + m.m33 * v.z,
+    )
+}
+
+/// `mᵀ v` written out.
+#[inline(always)]
+pub(crate) fn tr_mul3(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        m.m11 * v.x + m.m21 * v.y + m.m31 * v.z,
+        m.m12 * v.x + m.m22 * v.y + m.m32 * v.z,
+        m.m13 * v.x + m.m23 * v.y + m.m33 * v.z,
+    )
 }
 
 /// `m (|c|² 1 − c cᵀ)`, the parallel-axis term.
