@@ -10,6 +10,13 @@
 //! - [`model`] (`flexjoint-model`): rigid-body models from URDF and the
 //!   dynamics algorithms (RNEA, CRBA, Coriolis matrix, regressor, base
 //!   parameters).
+//! - [`sim`] (`flexjoint-sim`): the native plant, integrators, sensors and
+//!   the sampled-data loop;
+//! - [`observers`] (`flexjoint-observers`): EHGO, HGO, Luenberger, EKF and
+//!   finite-difference observers;
+//! - [`control`] (`flexjoint-control`): controllers;
+//! - [`scenario`] (`flexjoint-scenario`): scenario files, runs, outputs and
+//!   the pre-run check.
 //!
 //! # Example
 //! ```no_run
@@ -28,6 +35,10 @@ pub use flexjoint_core::{
     ReferenceSample, Stribeck, Trajectory, Transmission,
 };
 pub use flexjoint_model as model;
+pub use flexjoint_control as control;
+pub use flexjoint_observers as observers;
+pub use flexjoint_scenario as scenario;
+pub use flexjoint_sim as sim;
 pub use nalgebra;
 
 /// The traits, data types and model entry points most programs use.

@@ -631,6 +631,10 @@ impl Controller for AdaptiveController {
         self.model.dof()
     }
 
+    fn adapted_parameters(&self) -> Option<&DVector<f64>> {
+        Some(&self.pi_hat)
+    }
+
     fn reset(&mut self) {
         self.pi_hat.copy_from(&self.pi0);
     }

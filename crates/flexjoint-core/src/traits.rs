@@ -81,6 +81,30 @@ pub trait Plant {
     fn measure(&self, out: &mut Measurement) {
         out.set_from_state(self.time(), self.state());
     }
+
+    /// Sets external disturbance torques, held until changed: `link` acts on
+    /// the link side (added to the link equation, N·m or N), `motor` on the
+    /// motor side (added to τ in the motor equation, N·m). Writes into
+    /// `applied` the total motor-side disturbance acting at the current
+    /// state: `motor` plus whatever motor-side friction the plant models.
+    /// That is the torque an extended observer's σ̂ estimates, so the loop
+    /// records it as the true disturbance. Called by the loop once per
+    /// control sample when a disturbance is configured.
+    ///
+    /// # Errors
+    /// By default [`Error::Invalid`]: the plant does not model disturbances.
+    /// Implementations return [`Error::DimensionMismatch`] for wrong lengths.
+    fn set_disturbance(
+        &mut self,
+        link: &DVector<f64>,
+        motor: &DVector<f64>,
+        applied: &mut DVector<f64>,
+    ) -> Result<(), Error> {
+        let _ = (link, motor, applied);
+        Err(Error::Invalid(
+            "this plant does not model external disturbances".to_owned(),
+        ))
+    }
 }
 
 /// A state observer: turns encoder readings and the applied torque into an
@@ -189,6 +213,12 @@ pub trait Controller {
 
     /// Computes the motor torque for this sample into `tau` (length `dof`).
     fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>);
+
+    /// The parameters an adaptive controller has adapted so far (for
+    /// reports); `None` for controllers that do not adapt.
+    fn adapted_parameters(&self) -> Option<&DVector<f64>> {
+        None
+    }
 }
 
 /// A desired link trajectory `q_d(t)` with its first four derivatives.
@@ -270,5 +300,9 @@ mod tests {
         let mut p = Hold(FlexState::zeros(2));
         assert!(p.step(&DVector::zeros(3), 1e-3).is_err());
         assert!(p.reset(&FlexState::zeros(1)).is_err());
+        // disturbances are unsupported unless a plant implements them
+        let z = DVector::zeros(2);
+        let e = p.set_disturbance(&z, &z, &mut DVector::zeros(2));
+        assert!(e.unwrap_err().to_string().contains("disturbance"));
     }
 }

@@ -33,8 +33,9 @@ use nalgebra::linalg::Schur;
 use nalgebra::{Complex, DMatrix, DVector, SymmetricEigen};
 use serde::Serialize;
 
-use crate::build::Built;
+use crate::build::{model_observer, Built};
 use crate::config::{ControllerConfig, ObserverConfig};
+use flexjoint_observers::{chain_spectral_radius, error_map, polynomial_roots};
 
 /// How serious a [`Finding`] is; ordered `Info < Warning < Error`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -245,7 +246,7 @@ pub fn check(built: &mut Built) -> Vec<Finding> {
             ),
         )),
     }
-    observer_findings(built, &mut out);
+    observer_findings(built, &ctx, &mut out);
     gravity_torque_findings(built, &ctx, &mut out);
     tomei_findings(built, &mut out);
     encoder_findings(built, &ctx, &mut out);
@@ -270,6 +271,8 @@ struct Context {
     observer: ObserverConfig,
     delay: bool,
     friction: Vec<Stribeck>,
+    /// Motor-side Coulomb friction `(f_c, v_m)` per joint (plant).
+    motor_friction: Vec<(f64, f64)>,
     max_torque: DVector<f64>,
 }
 
@@ -291,6 +294,10 @@ impl Context {
             observer: built.scenario.observer.clone(),
             delay: built.sensors.config().delay_one_sample,
             friction: built.plant.joints().iter().map(|j| j.friction).collect(),
+            motor_friction: {
+                let (fc, vm) = built.plant.motor_friction();
+                fc.iter().zip(vm.iter()).map(|(a, b)| (*a, *b)).collect()
+            },
             max_torque: built.actuators.max_torque.clone(),
         }
     }
@@ -472,8 +479,12 @@ struct Linear {
     k_meas: DMatrix<f64>,
     /// Friction slope with the sign held, at the initial velocity.
     slope_held: Vec<f64>,
-    /// Friction slope at zero velocity, regularised.
+    /// Friction slope at zero velocity, regularised (for a rigid joint it
+    /// includes the reflected motor-side friction slope `N² f_c / v_m`).
     slope_zero: Vec<f64>,
+    /// Rate `f_c / (v_m J)` of the plant's motor-side friction at zero motor
+    /// velocity, per elastic slot (1/s).
+    motor_zero: Vec<f64>,
     /// Torque at the operating point.
     tau0: DVector<f64>,
 }
@@ -487,6 +498,16 @@ impl Linear {
             let col = self.d_cols.column(j) * (-s);
             let mut target = a.column_mut(n + j);
             target += col;
+        }
+        a
+    }
+
+    /// `A` with every friction slope at zero velocity, link and motor side.
+    fn a_zero(&self) -> DMatrix<f64> {
+        let mut a = self.a_with(&self.slope_zero);
+        let (n, m) = (self.coords.n, self.coords.m());
+        for (e, r) in self.motor_zero.iter().enumerate() {
+            a[(2 * n + m + e, 2 * n + m + e)] -= r;
         }
         a
     }
@@ -654,7 +675,28 @@ fn linearise(
         .enumerate()
         .map(|(i, j)| slope_sign_held(&j.friction, v0[i]))
         .collect();
-    let slope_zero = joints.iter().map(|j| j.friction.derivative(0.0)).collect();
+    let motor = |i: usize| ctx.motor_friction.get(i).copied().unwrap_or((0.0, 1.0));
+    let slope_zero = joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            let (fc, vm) = motor(i);
+            let reflected = if j.is_elastic() {
+                0.0
+            } else {
+                j.gear_ratio * j.gear_ratio * fc / vm
+            };
+            j.friction.derivative(0.0) + reflected
+        })
+        .collect();
+    let motor_zero = coords
+        .elastic
+        .iter()
+        .map(|&i| {
+            let (fc, vm) = motor(i);
+            fc / (vm * joints[i].motor_inertia)
+        })
+        .collect();
     for (what, m) in [
         ("A", &a_nf),
         ("B", &b),
@@ -675,6 +717,7 @@ fn linearise(
         k_meas,
         slope_held,
         slope_zero,
+        motor_zero,
         tau0,
     })
 }
@@ -755,6 +798,35 @@ fn spectral_radius(a: &DMatrix<f64>) -> Option<f64> {
     eigenvalues(a).map(|v| v.iter().map(|z| z.norm()).fold(0.0, f64::max))
 }
 
+/// `ρ(E) = lim ‖E^k‖^{1/k}` (Gelfand) with `k = 2¹⁶` by repeated squaring
+/// with rescaling: the fallback when the Schur iteration does not converge
+/// (it can stall on exactly repeated eigenvalues, such as one pole per
+/// joint). The factor `cond^{1/k}` of a non-normal matrix is below 1.0003
+/// for condition numbers up to 10⁸.
+fn spectral_radius_by_powers(e: &DMatrix<f64>) -> Option<f64> {
+    if e.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let mut a = e.clone();
+    let mut log = 0.0_f64;
+    let squarings = 16;
+    for _ in 0..squarings {
+        let nrm = a.norm();
+        if nrm == 0.0 {
+            return Some(0.0);
+        }
+        a /= nrm;
+        log += nrm.ln();
+        a = &a * &a;
+        log *= 2.0;
+    }
+    let nrm = a.norm();
+    if nrm == 0.0 {
+        return Some(0.0);
+    }
+    Some(((log + nrm.ln()) / f64::from(1u32 << squarings)).exp())
+}
+
 /// Zero-order-hold discretisation: `exp([[A, B], [0, 0]] T) = [[Φ, Γ], [0, I]]`,
 /// so `Φ = e^{A T}` and `Γ = ∫₀ᵀ e^{A s} ds B`.
 fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: f64) -> (DMatrix<f64>, DMatrix<f64>) {
@@ -783,7 +855,7 @@ fn re_tolerance(eigs: &[Complex<f64>]) -> f64 {
 fn eigen_findings(lin: &Linear, ctx: &Context, out: &mut Vec<Finding>) -> f64 {
     let k = lin.k();
     let a_held = lin.a_with(&lin.slope_held) + &lin.b * &k;
-    let a_zero = lin.a_with(&lin.slope_zero) + &lin.b * &k;
+    let a_zero = lin.a_zero() + &lin.b * &k;
     let (Some(e_held), Some(e_zero)) = (eigenvalues(&a_held), eigenvalues(&a_zero)) else {
         out.push(Finding::error(
             Finding::EIGENVALUES,
@@ -1121,7 +1193,7 @@ fn period_str(s: &PeriodSearch) -> String {
 fn discrete_findings(lin: &Linear, ctx: &Context, tol_ct: f64, out: &mut Vec<Finding>) {
     let t = ctx.period;
     let a_held = lin.a_with(&lin.slope_held);
-    let a_zero = lin.a_with(&lin.slope_zero);
+    let a_zero = lin.a_zero();
     let tol = |tt: f64| 1e-9 + tt * tol_ct;
     let radius = |a: &DMatrix<f64>, seen: Seen, delay: bool, tt: f64| {
         spectral_radius(&loop_map(lin, a, seen, delay, tt)).unwrap_or(f64::INFINITY)
@@ -1146,6 +1218,10 @@ fn discrete_findings(lin: &Linear, ctx: &Context, tol_ct: f64, out: &mut Vec<Fin
                 "the configured finite-difference observer (velocities (y_k - y_(k-1))/T{delay_note})"
             ),
         )),
+        ObserverConfig::Ehgo { .. }
+        | ObserverConfig::Hgo { .. }
+        | ObserverConfig::Luenberger { .. }
+        | ObserverConfig::Ekf { .. } => {}
         ObserverConfig::None => {
             if ctx.delay && lin.k_meas.iter().any(|v| *v != 0.0) {
                 cases.push((
@@ -1270,7 +1346,7 @@ fn limiting_step(
 }
 
 fn integrator_findings(lin: &Linear, ctx: &Context, out: &mut Vec<Finding>) {
-    let a_zero = lin.a_with(&lin.slope_zero);
+    let a_zero = lin.a_zero();
     let a_held = lin.a_with(&lin.slope_held);
     let (Some(e_zero), Some(e_held)) = (eigenvalues(&a_zero), eigenvalues(&a_held)) else {
         out.push(Finding::error(
@@ -1291,7 +1367,14 @@ fn integrator_findings(lin: &Linear, ctx: &Context, out: &mut Vec<Finding>) {
          (friction rates F'(0) (M⁻¹)_ii = {} 1/s)",
         g(lam_max),
         vec_str(&rates)
-    );
+    ) + &if lin.motor_zero.iter().any(|r| *r != 0.0) {
+        format!(
+            "; motor-side friction rates f_c/(v_m J) = {} 1/s",
+            vec_str(&lin.motor_zero)
+        )
+    } else {
+        String::new()
+    };
     match ctx.integrator {
         IntegratorConfig::Rk4 { step } => {
             let t = ctx.period;
@@ -1392,15 +1475,273 @@ fn integrator_findings(lin: &Linear, ctx: &Context, out: &mut Vec<Finding>) {
 // ---------------------------------------------------------------------------
 // 5. observer
 
-fn observer_findings(built: &Built, out: &mut Vec<Finding>) {
-    let what = match built.scenario.observer {
-        ObserverConfig::None => "kind = none (the controller sees the exact state)",
-        ObserverConfig::Difference => "kind = difference (backward differences of the encoders)",
+fn observer_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
+    let cfg = &built.scenario.observer;
+    let kind = match cfg {
+        ObserverConfig::None => {
+            out.push(Finding::info(
+                Finding::OBSERVER,
+                "kind = none (the controller sees the exact state): no observer gains to check",
+            ));
+            return;
+        }
+        ObserverConfig::Difference => {
+            out.push(Finding::info(
+                Finding::OBSERVER,
+                "kind = difference (backward differences of the encoders): no observer gains to \
+                 check",
+            ));
+            return;
+        }
+        ObserverConfig::Ehgo { .. } => "ehgo",
+        ObserverConfig::Hgo { .. } => "hgo",
+        ObserverConfig::Luenberger { .. } => "luenberger",
+        ObserverConfig::Ekf { .. } => "ekf",
     };
-    out.push(Finding::info(
-        Finding::OBSERVER,
-        format!("{what}: no observer gains to check"),
-    ));
+    let obs = match model_observer(
+        cfg,
+        &built.model_robot,
+        &built.initial,
+        ctx.period,
+        &built.sensors,
+        "observer",
+    ) {
+        Ok(Some(o)) => o,
+        Ok(None) => return,
+        Err(e) => {
+            out.push(Finding::error(
+                Finding::OBSERVER,
+                format!("kind = {kind}: invalid gains: {e}"),
+            ));
+            return;
+        }
+    };
+    gain_findings(cfg, kind, ctx, out);
+    error_map_findings(obs.as_ref(), kind, built, ctx, out);
+}
+
+/// Hurwitz polynomials, poles and the pure-chain discrete stability of a
+/// high-gain observer; the poles of a Luenberger observer.
+fn gain_findings(cfg: &ObserverConfig, kind: &str, ctx: &Context, out: &mut Vec<Finding>) {
+    let t = ctx.period;
+    let roots_str = |c: &[f64], scale: f64| -> String {
+        let r: Vec<Complex<f64>> = polynomial_roots(c).iter().map(|z| z * scale).collect();
+        eig_str(&r)
+    };
+    match cfg {
+        ObserverConfig::Ehgo {
+            epsilon,
+            alpha,
+            beta,
+            ..
+        }
+        | ObserverConfig::Hgo {
+            epsilon,
+            alpha,
+            beta,
+            ..
+        } => {
+            let Ok(eps) = epsilon.expand("observer.epsilon", ctx.n) else {
+                return;
+            };
+            let e_min = eps.iter().copied().fold(f64::INFINITY, f64::min);
+            let rho_link = eps
+                .iter()
+                .map(|e| chain_spectral_radius(alpha, *e, t))
+                .fold(0.0, f64::max);
+            let rho_motor = eps
+                .iter()
+                .map(|e| chain_spectral_radius(beta, *e, t))
+                .fold(0.0, f64::max);
+            let smallest = |c: &[f64]| -> f64 {
+                // the chain is stable for ε above a threshold: bisect in log ε
+                let (mut lo, mut hi) = (1e-9_f64, 10.0_f64);
+                if chain_spectral_radius(c, hi, t) >= 1.0 {
+                    return f64::INFINITY;
+                }
+                for _ in 0..80 {
+                    let mid = (lo * hi).sqrt();
+                    if chain_spectral_radius(c, mid, t) < 1.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                hi
+            };
+            let eps_min = smallest(alpha).max(smallest(beta));
+            let msg = format!(
+                "kind = {kind}: s² + α1 s + α2 with α = {} and the motor polynomial with β = {} \
+                 are Hurwitz; ε = {} s puts the link poles at {} 1/s and the motor poles at {} \
+                 1/s (smallest ε); the correction chains sampled at {} Hz have spectral radii {} \
+                 (link) and {} (motor), stable for ε > {} s",
+                vec_str(alpha),
+                vec_str(beta),
+                vec_str(&eps),
+                roots_str(alpha, 1.0 / e_min),
+                roots_str(beta, 1.0 / e_min),
+                g(ctx.rate_hz),
+                g6(rho_link),
+                g6(rho_motor),
+                g(eps_min)
+            );
+            if rho_link >= 1.0 || rho_motor >= 1.0 {
+                out.push(Finding::error(
+                    Finding::OBSERVER,
+                    format!(
+                        "{msg}: ε is too small for the control rate, the sampled observer \
+                         diverges (raise observer.epsilon or control_rate_hz)"
+                    ),
+                ));
+            } else {
+                out.push(Finding::info(Finding::OBSERVER, msg));
+            }
+        }
+        ObserverConfig::Luenberger {
+            link_poles,
+            motor_poles,
+            ..
+        } => {
+            let z = |p: &[f64]| -> Vec<f64> { p.iter().map(|s| (s * t).exp()).collect() };
+            out.push(Finding::info(
+                Finding::OBSERVER,
+                format!(
+                    "kind = luenberger: linearised at the initial state (friction reduced to \
+                     its viscous part); poles {} 1/s (link), {} 1/s (motor), placed as z = e^(pT) \
+                     = {} and {} at {} Hz",
+                    vec_str(link_poles),
+                    vec_str(motor_poles),
+                    vec_str(&z(link_poles)),
+                    vec_str(&z(motor_poles)),
+                    g(ctx.rate_hz)
+                ),
+            ));
+        }
+        ObserverConfig::Ekf {
+            q, r, disturbance, ..
+        } => {
+            out.push(Finding::info(
+                Finding::OBSERVER,
+                format!(
+                    "kind = ekf: {} states per elastic joint; process noise q = {}, measurement \
+                     noise r = {}",
+                    if *disturbance { 5 } else { 4 },
+                    q.as_deref().map_or("default".to_owned(), vec_str),
+                    r.as_deref()
+                        .map_or("from the encoders".to_owned(), vec_str)
+                ),
+            ));
+        }
+        ObserverConfig::None | ObserverConfig::Difference => {}
+    }
+}
+
+/// Spectral radius of the observer's error map over one control period,
+/// linearised at the initial state at rest (friction slope at zero
+/// velocity) and moving outside the friction band (`q̇ = 10 v_s`).
+fn error_map_findings(
+    obs: &dyn flexjoint_observers::StateObserver,
+    kind: &str,
+    built: &Built,
+    ctx: &Context,
+    out: &mut Vec<Finding>,
+) {
+    let n = ctx.n;
+    let t = ctx.period;
+    // the operating point of the observer's own model: at rest at q0, the
+    // springs holding its gravity Ĝ(q0), the motors holding them with
+    // τ0 = Ĝ(q0)/N, so that the exact estimate is a fixed point of the update
+    let model = &built.model_robot;
+    let mut data = Data::new(&model.model);
+    let g_hat = match gravity(&model.model, &mut data, &ctx.initial.q) {
+        Ok(g) => g.clone(),
+        Err(e) => {
+            out.push(Finding::error(Finding::OBSERVER, format!("Ĝ(q0): {e}")));
+            return;
+        }
+    };
+    let mut op = ctx.initial.clone();
+    let mut tau = DVector::zeros(n);
+    for (i, j) in model.joints.iter().enumerate() {
+        op.qd[i] = 0.0;
+        op.thetad[i] = 0.0;
+        op.theta[i] = match j.stiffness() {
+            Some(k) => j.gear_ratio * (op.q[i] + g_hat[i] / k),
+            None => j.gear_ratio * op.q[i],
+        };
+        tau[i] = g_hat[i] / j.gear_ratio;
+    }
+    let mut y = Measurement::zeros(n);
+    y.q.copy_from(&op.q);
+    y.theta.copy_from(&op.theta);
+    let moving: Vec<f64> = built
+        .model_robot
+        .joints
+        .iter()
+        .map(|j| {
+            if j.friction.is_zero() {
+                0.0
+            } else {
+                10.0 * j.friction.smoothing_velocity
+            }
+        })
+        .collect();
+    let mut cases = vec![("at rest (friction slope at zero velocity)", vec![0.0; n])];
+    if moving.iter().any(|v| *v != 0.0) {
+        cases.push(("moving at q_dot = 10 v_s", moving));
+    }
+    let mut parts = Vec::new();
+    let mut worst = 0.0_f64;
+    for (label, qd) in cases {
+        let mut state = op.clone();
+        for (i, v) in qd.iter().enumerate().take(n) {
+            state.qd[i] = *v;
+            state.thetad[i] = built.model_robot.joints[i].gear_ratio * v;
+        }
+        let mut e = Estimate::zeros(n);
+        e.set_from_state(&state);
+        let mut o = obs.boxed_clone();
+        o.reset(&y);
+        o.set_estimate(&e);
+        if kind == "ekf" {
+            // let the covariance settle at the operating point
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let warm = ((2.0 / t) as usize).clamp(10, 4000);
+            for _ in 0..warm {
+                o.update(&y, &tau, t);
+                o.set_estimate(&e);
+            }
+        }
+        let em = error_map(o.as_ref(), &y, &tau, t);
+        let Some(rho) = spectral_radius(&em).or_else(|| spectral_radius_by_powers(&em)) else {
+            out.push(Finding::error(
+                Finding::OBSERVER,
+                format!("kind = {kind}: the error map is not finite"),
+            ));
+            return;
+        };
+        worst = worst.max(rho);
+        let decay = if rho > 0.0 { -rho.ln() / t } else { f64::INFINITY };
+        parts.push(format!(
+            "{} {label} (slowest error decay {} 1/s)",
+            g6(rho),
+            g(decay)
+        ));
+    }
+    let msg = format!(
+        "kind = {kind}: spectral radius of the linearised error map x̂_(k+1)/x̂_k over one period \
+         T = {} at the initial position (the observer's model at rest there): {}",
+        time_str(t),
+        parts.join("; ")
+    );
+    if worst > 1.0 + 1e-9 {
+        out.push(Finding::error(
+            Finding::OBSERVER,
+            format!("{msg}: the sampled observer's error grows, the estimate diverges"),
+        ));
+    } else {
+        out.push(Finding::info(Finding::OBSERVER, msg));
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -1926,6 +2267,7 @@ mod tests {
             observer: ObserverConfig::None,
             delay: false,
             friction: vec![Stribeck::none(); n],
+            motor_friction: vec![(0.0, 1.0); n],
             max_torque: DVector::from_element(n, f64::INFINITY),
         }
     }
@@ -2020,6 +2362,7 @@ mod tests {
             k_meas: DMatrix::zeros(1, 1),
             slope_held: vec![0.0],
             slope_zero: vec![0.0],
+            motor_zero: vec![],
             tau0: DVector::zeros(1),
         };
         let a = lin.a_with(&[0.0]);

@@ -18,6 +18,11 @@ pub struct Scenario {
     pub name: String,
     /// Robot file (robot TOML or URDF), relative to the scenario file.
     pub robot: PathBuf,
+    /// Multiplies the stiffness of every elastic joint, in the plant and in
+    /// the controller's and observer's model alike (default 1; 0.1 gives
+    /// joints ten times softer).
+    #[serde(default = "one")]
+    pub stiffness_scale: f64,
     /// Which plant simulates the robot.
     #[serde(default)]
     pub plant: PlantKind,
@@ -57,6 +62,59 @@ pub struct Scenario {
     /// Divergence bounds.
     #[serde(default)]
     pub bounds: Bounds,
+    /// External disturbances and motor-side friction applied by the plant.
+    #[serde(default)]
+    pub disturbance: DisturbanceConfig,
+}
+
+/// Disturbances the plant applies (all zero by default), per joint:
+/// a constant link-side torque, a motor-side torque
+/// `motor_constant + motor_sine_amplitude · sin(2π motor_sine_frequency_hz · t)`
+/// held over each control period, and a motor-side Coulomb friction
+/// `motor_coulomb · tanh(θ̇ / motor_smoothing_velocity)` inside the motor
+/// equation (the wave-generator and bearing friction that eq. (1) leaves
+/// out). Their motor-side total is the trace column `sigma`, the true value
+/// of an extended observer's σ̂.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceConfig {
+    /// Constant external link-side torque, N·m (N for a prismatic joint).
+    #[serde(default)]
+    pub link_constant: PerJoint,
+    /// Constant motor-side torque, N·m.
+    #[serde(default)]
+    pub motor_constant: PerJoint,
+    /// Amplitude of the sinusoidal motor-side torque, N·m.
+    #[serde(default)]
+    pub motor_sine_amplitude: PerJoint,
+    /// Frequency of the sinusoidal motor-side torque, Hz.
+    #[serde(default)]
+    pub motor_sine_frequency_hz: PerJoint,
+    /// Motor-side Coulomb friction level, N·m.
+    #[serde(default)]
+    pub motor_coulomb: PerJoint,
+    /// Smoothing velocity of the motor-side Coulomb friction, rad/s (motor
+    /// side; default 10 rad/s). Its slope at rest, `f_c / (v_m J)`, must stay
+    /// inside the integrator's stability region (`flexjoint check`).
+    #[serde(default = "default_motor_smoothing")]
+    pub motor_smoothing_velocity: PerJoint,
+}
+
+fn default_motor_smoothing() -> PerJoint {
+    PerJoint::All(10.0)
+}
+
+impl Default for DisturbanceConfig {
+    fn default() -> Self {
+        Self {
+            link_constant: PerJoint::All(0.0),
+            motor_constant: PerJoint::All(0.0),
+            motor_sine_amplitude: PerJoint::All(0.0),
+            motor_sine_frequency_hz: PerJoint::All(0.0),
+            motor_coulomb: PerJoint::All(0.0),
+            motor_smoothing_velocity: default_motor_smoothing(),
+        }
+    }
 }
 
 /// Plant implementations.
@@ -155,11 +213,25 @@ pub enum ControllerConfig {
         /// Constant torque per joint, N·m.
         #[serde(default)]
         offset: PerJoint,
-        /// Add the model's gravity torque at the measured link position,
-        /// `G(y1)/N`, as the paper feeds gravity forward.
+        /// Add the model's gravity torque at the estimated link position,
+        /// `Ĝ(q̂)/N`, as the paper feeds gravity forward.
         #[serde(default)]
         gravity_feedforward: bool,
+        /// Add the model's friction torque at the estimated link velocity,
+        /// `F̂(q̂̇)/N`.
+        #[serde(default)]
+        friction_feedforward: bool,
     },
+    /// The paper's adaptive law (7)–(8) with feed-forward and σ̂ correction.
+    Adaptive(crate::controllers::AdaptiveConfig),
+    /// Spong's composite (singular-perturbation) control.
+    SingularPerturbation(crate::controllers::CompositeConfig),
+    /// Exact tracking by feedback linearisation of the flexible model.
+    Exact(crate::controllers::ExactConfig),
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 fn default_pd_mode() -> flexjoint_control::PdMode {
@@ -176,6 +248,122 @@ pub enum ObserverConfig {
     None,
     /// Backward differences of the encoder readings.
     Difference,
+    /// Extended high-gain observer, paper eq. (6) (with σ̂).
+    Ehgo {
+        /// High-gain parameter ε, s (one value or one per joint).
+        #[serde(default = "default_epsilon")]
+        epsilon: PerJoint,
+        /// Link channel `s² + α₁ s + α₂`.
+        #[serde(default = "default_alpha")]
+        alpha: Vec<f64>,
+        /// Motor channel `s³ + β₁ s² + β₂ s + β₃`.
+        #[serde(default = "default_beta3")]
+        beta: Vec<f64>,
+        /// Initial estimation error added after the reset.
+        #[serde(default)]
+        initial_error: EstimateOffset,
+    },
+    /// High-gain observer without the extended state.
+    Hgo {
+        /// High-gain parameter ε, s (one value or one per joint).
+        #[serde(default = "default_epsilon")]
+        epsilon: PerJoint,
+        /// Link channel `s² + α₁ s + α₂`.
+        #[serde(default = "default_alpha")]
+        alpha: Vec<f64>,
+        /// Motor channel `s² + β₁ s + β₂`.
+        #[serde(default = "default_beta2")]
+        beta: Vec<f64>,
+        /// Initial estimation error added after the reset.
+        #[serde(default)]
+        initial_error: EstimateOffset,
+    },
+    /// Luenberger observer on the model linearised at the initial state.
+    Luenberger {
+        /// Continuous-time poles of every link channel, 1/s (two, negative).
+        #[serde(default = "default_poles")]
+        link_poles: Vec<f64>,
+        /// Continuous-time poles of every motor channel, 1/s (two, negative).
+        #[serde(default = "default_poles")]
+        motor_poles: Vec<f64>,
+        /// Initial estimation error added after the reset.
+        #[serde(default)]
+        initial_error: EstimateOffset,
+    },
+    /// Extended Kalman filter on the full flexible model.
+    Ekf {
+        /// Process-noise densities `[link acceleration (rad²/s³), motor
+        /// acceleration (rad²/s³), σ random walk (N²·m²/s)]`; default
+        /// `[10, 1e4, 1e-4]`.
+        #[serde(default)]
+        q: Option<Vec<f64>>,
+        /// Measurement standard deviations `[link, motor]` (rad); default
+        /// from the encoders, `√(noise_std² + resolution²/12)`.
+        #[serde(default)]
+        r: Option<Vec<f64>>,
+        /// Initial standard deviations `[link position (rad), link velocity
+        /// (rad/s), motor velocity at the link (rad/s), σ (N·m)]`; default
+        /// `[r_link, 0.5, 0.5, 0.01]`.
+        #[serde(default)]
+        p0: Option<Vec<f64>>,
+        /// Estimate a motor-side disturbance σ per joint (random walk).
+        #[serde(default = "default_true")]
+        disturbance: bool,
+        /// Initial estimation error added after the reset.
+        #[serde(default)]
+        initial_error: EstimateOffset,
+    },
+}
+
+fn default_poles() -> Vec<f64> {
+    vec![-1.0 / 0.06, -2.0 / 0.06]
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_epsilon() -> PerJoint {
+    PerJoint::All(0.06)
+}
+
+fn default_alpha() -> Vec<f64> {
+    vec![3.0, 2.0]
+}
+
+fn default_beta3() -> Vec<f64> {
+    vec![6.0, 11.0, 6.0]
+}
+
+fn default_beta2() -> Vec<f64> {
+    vec![6.0, 11.0]
+}
+
+/// An initial estimation error `x̂(0) − x(0)` imposed on a model-based
+/// observer after its reset from the first measurement (which starts it
+/// with `q̂ = y₁`, `θ̂ = y₂` and zero velocities), to show convergence and
+/// peaking.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimateOffset {
+    /// Added to q̂(0), rad or m.
+    #[serde(default)]
+    pub q: PerJoint,
+    /// Added to q̂̇(0), rad/s or m/s.
+    #[serde(default)]
+    pub q_dot: PerJoint,
+}
+
+impl EstimateOffset {
+    /// True when both offsets are zero.
+    #[must_use]
+    pub fn is_zero(&self) -> bool {
+        let zero = |p: &PerJoint| match p {
+            PerJoint::All(v) => *v == 0.0,
+            PerJoint::Each(v) => v.iter().all(|x| *x == 0.0),
+        };
+        zero(&self.q) && zero(&self.q_dot)
+    }
 }
 
 /// Actuator limits (∞ when absent).
@@ -282,6 +470,9 @@ impl Scenario {
                 self.duration,
                 "must be a positive number of seconds",
             );
+        }
+        if !(self.stiffness_scale.is_finite() && self.stiffness_scale > 0.0) {
+            return bad("stiffness_scale", self.stiffness_scale, "must be a positive factor");
         }
         if !(self.control_rate_hz.is_finite() && self.control_rate_hz > 0.0) {
             return bad(

@@ -7,6 +7,8 @@
 
 mod build;
 mod check;
+mod compare;
+mod controllers;
 mod config;
 mod per_joint;
 mod plots;
@@ -14,11 +16,13 @@ mod run;
 mod summary;
 mod trace;
 
-pub use build::{build, mismatched, reset, Built};
+pub use build::{build, mismatched, model_observer, reset, Built};
+pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
+pub use controllers::{AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, ProjectionConfig};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use config::{
-    ActuatorConfig, ControllerConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig,
-    PlantKind, Scenario, TrajectoryConfig,
+    ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, InitialState,
+    MetricsConfig, Mismatch, ObserverConfig, PlantKind, Scenario, TrajectoryConfig,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};

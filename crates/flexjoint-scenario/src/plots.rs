@@ -282,6 +282,21 @@ pub fn write_plots(dir: &Path, trace: &Trace, title: &str) -> Result<Vec<PathBuf
         .collect();
     figure("position", "link position", &panels, 1)?;
 
+    let panels: Vec<Panel<'_>> = joints
+        .clone()
+        .map(|j| {
+            Panel::new(
+                format!("{}: link velocity q_dot and reference q_d_dot", names[j]),
+                format!("{} velocity [{}]", names[j], trace.unit("q_dot", j)),
+                vec![
+                    Series::solid("q_dot", t, col("q_dot", j)),
+                    Series::dashed("q_d_dot (reference)", t, col("q_d_dot", j)),
+                ],
+            )
+        })
+        .collect();
+    figure("velocity", "link velocity", &panels, 1)?;
+
     let errors: Vec<Vec<f64>> = joints.clone().map(|j| diff("q", "q_d", j)).collect();
     let panels: Vec<Panel<'_>> = joints
         .clone()
@@ -878,8 +893,9 @@ mod tests {
     use crate::{build, run, write_outputs, RunOutput, Scenario};
 
     /// (figure, its y labels after the joint name)
-    const BASIC: [(&str, &str); 4] = [
+    const BASIC: [(&str, &str); 5] = [
         ("position", "position"),
+        ("velocity", "velocity"),
         ("tracking_error", "tracking error"),
         ("deflection", "deflection"),
         ("torque", "torque"),

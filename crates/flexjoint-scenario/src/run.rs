@@ -86,7 +86,7 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
             actuators: &built.actuators,
             joint_names: &built.joint_names,
         };
-        cl.run(&built.loop_config, &mut rec)
+        cl.run_with_disturbance(&built.loop_config, Some(&built.disturbance), &mut rec)
     };
     let wall_time_s = start.elapsed().as_secs_f64();
     let metrics = Metrics::compute(&trace, built.scenario.metrics.after_s);
@@ -134,6 +134,7 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
             "kind": built.scenario.observer,
             "position_rms": o.position_rms,
             "velocity_rms": o.velocity_rms,
+            "disturbance_rms": o.disturbance_rms,
         });
     }
     v

@@ -41,6 +41,9 @@ pub struct ObserverMetrics {
     pub position_rms: Vec<f64>,
     /// RMS of q̂̇ − q̇ per joint.
     pub velocity_rms: Vec<f64>,
+    /// RMS of σ̂ − σ per joint (σ the motor-side disturbance the plant
+    /// applied, N·m).
+    pub disturbance_rms: Vec<f64>,
 }
 
 /// Metrics over the samples with `t ≥ after_s`.
@@ -80,6 +83,7 @@ impl Metrics {
         let observer = trace.has_observer().then(|| ObserverMetrics {
             position_rms: stats(trace, first, diff("q_hat", "q")).rms,
             velocity_rms: stats(trace, first, diff("q_dot_hat", "q_dot")).rms,
+            disturbance_rms: stats(trace, first, diff("sigma_hat", "sigma")).rms,
         });
         Self {
             after_s,

@@ -7,8 +7,10 @@ use flexjoint_model::{JointKind, Model};
 use flexjoint_sim::{Recorder, Sample};
 
 /// Per-joint quantities of the trace, in column order, with their unit for
-/// a revolute and a prismatic joint.
-pub const QUANTITIES: [(&str, &str, &str); 14] = [
+/// a revolute and a prismatic joint. `sigma` is the motor-side disturbance
+/// torque the plant applied at the sample (external motor torque plus the
+/// plant's motor-side friction), the true value of `sigma_hat`.
+pub const QUANTITIES: [(&str, &str, &str); 15] = [
     ("q", "rad", "m"),
     ("q_d", "rad", "m"),
     ("q_dot", "rad/s", "m/s"),
@@ -23,6 +25,7 @@ pub const QUANTITIES: [(&str, &str, &str); 14] = [
     ("theta_hat", "rad", "rad"),
     ("theta_dot_hat", "rad/s", "rad/s"),
     ("sigma_hat", "N·m", "N·m"),
+    ("sigma", "N·m", "N·m"),
 ];
 
 /// Index of the first observer column in [`QUANTITIES`].
@@ -158,6 +161,7 @@ impl Recorder for Trace {
                 s.estimate.theta[j],
                 s.estimate.thetad[j],
                 s.estimate.sigma[j],
+                s.disturbance.map_or(0.0, |d| d[j]),
             ];
             for (q, col) in self.columns.iter_mut().enumerate() {
                 col[j].push(vals[q]);

@@ -257,3 +257,52 @@ fn hurwitz_known_polynomials() {
     assert!(!hurwitz(&[0.9, 3.9, 4.0]));
     assert!(!hurwitz(&[f64::NAN, 1.0]));
 }
+
+#[test]
+fn estimation_experiment_checks_its_observer() {
+    let f = findings("observer.toml", &[]);
+    assert!(!has_errors(&f), "{:#?}", f.iter().filter(|x| x.severity == Severity::Error).collect::<Vec<_>>());
+    let obs: Vec<&Finding> = f.iter().filter(|x| x.topic == Finding::OBSERVER).collect();
+    assert!(obs.iter().any(|x| x.message.contains("Hurwitz")), "{obs:#?}");
+    assert!(obs.iter().any(|x| x.message.contains("spectral radius of the linearised error map")), "{obs:#?}");
+    // every observer kind is analysed
+    for kind in [
+        &["observer.kind=hgo", "observer.beta=[6, 11]"][..],
+        &["observer={kind=\"luenberger\"}"],
+        &["observer={kind=\"ekf\"}"],
+    ] {
+        let f = findings("observer.toml", kind);
+        assert!(errors_in(&f, Finding::OBSERVER).is_empty(), "{kind:?}");
+        assert!(f.iter().any(|x| x.topic == Finding::OBSERVER && x.message.contains("error map")), "{kind:?}");
+    }
+}
+
+#[test]
+fn too_small_epsilon_for_the_control_rate_is_an_observer_error() {
+    // ε = 1 ms at 1 kHz: T α1/ε = 3 > 2, the sampled correction diverges
+    let f = findings("observer.toml", &["observer.epsilon=0.001"]);
+    let e = errors_in(&f, Finding::OBSERVER);
+    assert!(e.len() >= 2, "{e:#?}");
+    assert!(e[0].message.contains("stable for ε >"), "{}", e[0]);
+    assert!(e.iter().any(|x| x.message.contains("diverges")));
+}
+
+#[test]
+fn invalid_observer_gains_are_rejected_when_the_scenario_is_built() {
+    let build_err = |o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+        let (s, dir) = Scenario::from_file(&scenario_path("observer.toml"), &o).unwrap();
+        match build(s, &dir, "observer.toml") {
+            Ok(_) => panic!("{o:?} should be rejected"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let e = build_err(&["observer.beta=[1, 1, 2]"]);
+    assert!(e.contains("observer.beta") && e.contains("not Hurwitz"), "{e}");
+    let e = build_err(&["observer.epsilon=0"]);
+    assert!(e.contains("observer.epsilon") && e.contains("ε > 0"), "{e}");
+    let e = build_err(&["observer.alpha=[-3, 2]"]);
+    assert!(e.contains("observer.alpha"), "{e}");
+    let e = build_err(&["observer={kind=\"luenberger\", link_poles=[1.0, -2.0]}"]);
+    assert!(e.contains("negative"), "{e}");
+}

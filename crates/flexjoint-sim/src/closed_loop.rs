@@ -94,6 +94,61 @@ pub struct Sample<'a> {
     pub tau: &'a DVector<f64>,
     /// True when an actuator limit changed the command.
     pub limited: bool,
+    /// The total motor-side disturbance torque the plant applied at `t_k`
+    /// (N·m per joint: the external motor torque plus the plant's
+    /// motor-side friction, see [`Plant::set_disturbance`]), when the run
+    /// has a [`Disturbance`]; the true value of an extended observer's σ̂.
+    pub disturbance: Option<&'a DVector<f64>>,
+}
+
+/// External disturbance torques applied by the loop, updated at every
+/// control sample and held over the period (zero-order hold):
+///
+/// ```text
+/// link side   d_i(t) = link_constant_i
+/// motor side  w_i(t) = motor_constant_i + motor_sine_amplitude_i · sin(motor_sine_omega_i · t)
+/// ```
+///
+/// Motor-side friction, which depends on the state, is a plant property
+/// ([`NativePlant::set_motor_friction`](crate::NativePlant::set_motor_friction)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Disturbance {
+    /// Constant link-side torque per joint (N·m, or N).
+    pub link_constant: DVector<f64>,
+    /// Constant motor-side torque per joint, N·m.
+    pub motor_constant: DVector<f64>,
+    /// Amplitude of the sinusoidal motor-side torque per joint, N·m.
+    pub motor_sine_amplitude: DVector<f64>,
+    /// Angular frequency of the sinusoidal motor-side torque, rad/s.
+    pub motor_sine_omega: DVector<f64>,
+}
+
+impl Disturbance {
+    /// No disturbance on `dof` joints.
+    #[must_use]
+    pub fn zeros(dof: usize) -> Self {
+        Self {
+            link_constant: DVector::zeros(dof),
+            motor_constant: DVector::zeros(dof),
+            motor_sine_amplitude: DVector::zeros(dof),
+            motor_sine_omega: DVector::zeros(dof),
+        }
+    }
+
+    /// Number of joints.
+    #[must_use]
+    pub fn dof(&self) -> usize {
+        self.link_constant.len()
+    }
+
+    /// The torques at time `t` into `link` and `motor`.
+    pub fn sample(&self, t: f64, link: &mut DVector<f64>, motor: &mut DVector<f64>) {
+        for i in 0..self.dof() {
+            link[i] = self.link_constant[i];
+            motor[i] = self.motor_constant[i]
+                + self.motor_sine_amplitude[i] * (self.motor_sine_omega[i] * t).sin();
+        }
+    }
 }
 
 /// Receives every sample of a run (a trace writer, a metrics accumulator).
@@ -150,6 +205,24 @@ impl ClosedLoop<'_> {
         cfg: &LoopConfig,
         recorder: &mut dyn Recorder,
     ) -> Result<usize, SimError> {
+        self.run_with_disturbance(cfg, None, recorder)
+    }
+
+    /// [`ClosedLoop::run`] with external disturbances: at every sample,
+    /// before the sensors read the plant, `disturbance` is sampled at `t_k`
+    /// and handed to [`Plant::set_disturbance`], which holds it over the
+    /// period; the total motor-side disturbance the plant reports is
+    /// recorded as [`Sample::disturbance`].
+    ///
+    /// # Errors
+    /// As [`ClosedLoop::run`], and [`SimError::Component`] when the plant
+    /// does not support disturbances or their length is wrong.
+    pub fn run_with_disturbance(
+        &mut self,
+        cfg: &LoopConfig,
+        disturbance: Option<&Disturbance>,
+        recorder: &mut dyn Recorder,
+    ) -> Result<usize, SimError> {
         let n = self.plant.dof();
         if !(cfg.control_period.is_finite() && cfg.control_period > 0.0) {
             return Err(SimError::Config(format!(
@@ -170,12 +243,21 @@ impl ClosedLoop<'_> {
         let mut r = ReferenceSample::zeros(n);
         let mut tau = DVector::zeros(n);
         let mut tau_prev = DVector::zeros(n);
+        let mut d_link = DVector::zeros(n);
+        let mut d_motor = DVector::zeros(n);
+        let mut applied = DVector::zeros(n);
         self.sensors.reset();
         let t_start = self.plant.time();
         for k in 0..=periods {
             #[allow(clippy::cast_precision_loss)]
             let t = t_start + k as f64 * dt;
             check_bounds(self.plant.state(), t, cfg, self.joint_names)?;
+            if let Some(d) = disturbance {
+                d.sample(t, &mut d_link, &mut d_motor);
+                self.plant
+                    .set_disturbance(&d_link, &d_motor, &mut applied)
+                    .map_err(SimError::Component)?;
+            }
             self.sensors.measure(t, self.plant.state(), &mut y);
             let estimate: &Estimate = match self.observer.as_deref_mut() {
                 Some(obs) => {
@@ -215,6 +297,7 @@ impl ClosedLoop<'_> {
                 estimate,
                 tau: &tau,
                 limited,
+                disturbance: disturbance.map(|_| &applied),
             });
             if k == periods {
                 break;

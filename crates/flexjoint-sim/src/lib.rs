@@ -13,7 +13,7 @@ mod rng;
 mod sensors;
 mod trajectory;
 
-pub use closed_loop::{Bounds, ClosedLoop, LoopConfig, Recorder, Sample};
+pub use closed_loop::{Bounds, ClosedLoop, Disturbance, LoopConfig, Recorder, Sample};
 pub use error::SimError;
 pub use integrator::{Integrator, IntegratorConfig, IntegratorStats, OdeSystem};
 pub use plant::{Energy, FlexibleDynamics, NativePlant};

@@ -25,7 +25,10 @@ use crate::SimError;
 /// ```
 ///
 /// `d` is an external link-side torque and `w` a motor-side disturbance
-/// torque (both zero unless set, for observer tests). Two more states
+/// torque (both zero unless set, for observer tests); `w` includes an
+/// optional motor-side Coulomb friction `−f_c,i tanh(θ̇_i / v_m,i)`
+/// ([`NativePlant::set_motor_friction`]), the wave-generator and bearing
+/// friction that eq. (1) leaves out. Two more states
 /// integrate the input power `Σ (τ_i + w_i) θ̇_i + d_i q̇_i` and the
 /// dissipated power `Σ F_i(q̇_i) q̇_i + B_i θ̇_i²`, so that the energy balance
 /// can be checked to integrator accuracy.
@@ -37,6 +40,8 @@ pub struct FlexibleDynamics {
     tau: DVector<f64>,
     link_disturbance: DVector<f64>,
     motor_disturbance: DVector<f64>,
+    motor_coulomb: DVector<f64>,
+    motor_smoothing: DVector<f64>,
     q: DVector<f64>,
     qd: DVector<f64>,
     m: DMatrix<f64>,
@@ -46,6 +51,18 @@ pub struct FlexibleDynamics {
 impl FlexibleDynamics {
     fn n(&self) -> usize {
         self.model.dof()
+    }
+
+    /// Motor-side Coulomb friction torque of joint `i` at motor velocity
+    /// `thd`, `f_c tanh(θ̇ / v_m)` (opposes the motion when subtracted).
+    #[inline]
+    fn motor_friction(&self, i: usize, thd: f64) -> f64 {
+        let fc = self.motor_coulomb[i];
+        if fc == 0.0 {
+            0.0
+        } else {
+            fc * (thd / self.motor_smoothing[i]).tanh()
+        }
     }
 }
 
@@ -71,7 +88,13 @@ impl OdeSystem for FlexibleDynamics {
             let (q, qd) = (x[i], x[n + i]);
             let (th, thd) = (x[2 * n + i], x[3 * n + i]);
             let f = jp.friction.force(qd);
-            let u = self.tau[i] + self.motor_disturbance[i];
+            let motor_velocity = match jp.transmission {
+                Transmission::Elastic { .. } => thd,
+                Transmission::Rigid => jp.gear_ratio * qd,
+            };
+            let fm = self.motor_friction(i, motor_velocity);
+            p_diss += fm * motor_velocity;
+            let u = self.tau[i] + self.motor_disturbance[i] - fm;
             let d = self.link_disturbance[i];
             self.rhs[i] += d - f;
             p_diss += f * qd;
@@ -82,14 +105,14 @@ impl OdeSystem for FlexibleDynamics {
                     self.rhs[i] += tk;
                     dx[3 * n + i] =
                         (u - jp.motor_damping * thd - tk / jp.gear_ratio) / jp.motor_inertia;
-                    p_in += u * thd;
+                    p_in += (u + fm) * thd;
                     p_diss += jp.motor_damping * thd * thd;
                 }
                 Transmission::Rigid => {
                     let nn = jp.gear_ratio;
                     self.m[(i, i)] += nn * nn * jp.motor_inertia;
                     self.rhs[i] += nn * u - nn * nn * jp.motor_damping * qd;
-                    p_in += u * nn * qd;
+                    p_in += (u + fm) * nn * qd;
                     p_diss += jp.motor_damping * nn * nn * qd * qd;
                 }
             }
@@ -195,6 +218,8 @@ impl NativePlant {
             tau: DVector::zeros(n),
             link_disturbance: DVector::zeros(n),
             motor_disturbance: DVector::zeros(n),
+            motor_coulomb: DVector::zeros(n),
+            motor_smoothing: DVector::from_element(n, 1.0),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
@@ -253,6 +278,53 @@ impl NativePlant {
         Error::check_len("motor disturbance", self.dof(), w.len())?;
         self.sys.motor_disturbance.copy_from(w);
         Ok(())
+    }
+
+    /// Sets a motor-side Coulomb friction per joint, `f_c,i tanh(θ̇_i / v_m,i)`
+    /// (N·m, opposing the motor velocity), applied inside the motor
+    /// equation; `smoothing` is the motor-side smoothing velocity `v_m`
+    /// (rad/s). Zero by default. The slope at rest, `f_c / (v_m J)`, adds to
+    /// the stiffness of the motor equation (`flexjoint check` reports it).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrong lengths,
+    /// [`Error::InvalidParameter`] for a negative level or a smoothing
+    /// velocity that is not positive.
+    pub fn set_motor_friction(
+        &mut self,
+        coulomb: &DVector<f64>,
+        smoothing: &DVector<f64>,
+    ) -> Result<(), Error> {
+        let n = self.dof();
+        Error::check_len("motor coulomb friction", n, coulomb.len())?;
+        Error::check_len("motor smoothing velocity", n, smoothing.len())?;
+        for i in 0..n {
+            let joint = &self.names[i];
+            Error::check_non_negative(&format!("joint {joint}: motor coulomb"), coulomb[i])?;
+            Error::check_positive(
+                &format!("joint {joint}: motor smoothing velocity"),
+                smoothing[i],
+            )?;
+        }
+        self.sys.motor_coulomb.copy_from(coulomb);
+        self.sys.motor_smoothing.copy_from(smoothing);
+        Ok(())
+    }
+
+    /// Motor-side Coulomb friction levels `f_c` (N·m) and smoothing
+    /// velocities `v_m` (rad/s).
+    #[must_use]
+    pub fn motor_friction(&self) -> (&DVector<f64>, &DVector<f64>) {
+        (&self.sys.motor_coulomb, &self.sys.motor_smoothing)
+    }
+
+    /// Total motor-side disturbance at the current state,
+    /// `w_i − f_c,i tanh(θ̇_i / v_m,i)`, into `out` (N·m).
+    pub fn applied_motor_disturbance(&self, out: &mut DVector<f64>) {
+        for i in 0..self.dof() {
+            out[i] =
+                self.sys.motor_disturbance[i] - self.sys.motor_friction(i, self.state.thetad[i]);
+        }
     }
 
     /// Evaluates the right-hand side of the model at `state` with the motor
@@ -400,6 +472,22 @@ impl Plant for NativePlant {
         Ok(())
     }
 
+    /// Sets the link-side torque `d` and the external motor torque `w`,
+    /// held until changed, and reports `w − f_c tanh(θ̇/v_m)` at the
+    /// current state (see [`NativePlant::set_motor_friction`]).
+    fn set_disturbance(
+        &mut self,
+        link: &DVector<f64>,
+        motor: &DVector<f64>,
+        applied: &mut DVector<f64>,
+    ) -> Result<(), Error> {
+        Error::check_len("applied motor disturbance", self.dof(), applied.len())?;
+        self.set_link_disturbance(link)?;
+        self.set_motor_disturbance(motor)?;
+        self.applied_motor_disturbance(applied);
+        Ok(())
+    }
+
     fn step(&mut self, tau: &DVector<f64>, dt: f64) -> Result<(), Error> {
         Error::check_len("torque", self.dof(), tau.len())?;
         if !(dt.is_finite() && dt > 0.0) {
@@ -424,5 +512,69 @@ impl Plant for NativePlant {
         }
         self.unpack();
         self.check_finite().map_err(Error::from)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn single_link() -> Robot {
+        Robot::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../robots/single-link/single-link.toml"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn motor_friction_dissipates_and_closes_the_energy_balance() {
+        let robot = single_link();
+        let mut p = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-4 }).unwrap();
+        let one = |v: f64| DVector::from_element(1, v);
+        p.set_motor_friction(&one(2e-3), &one(5.0)).unwrap();
+        let mut x = FlexState::zeros(1);
+        x.thetad[0] = 200.0;
+        x.qd[0] = 2.0;
+        p.reset(&x).unwrap();
+        let e0 = p.energy().unwrap().total();
+        let tau = one(0.0);
+        for _ in 0..2000 {
+            p.step(&tau, 1e-3).unwrap();
+        }
+        let e1 = p.energy().unwrap().total();
+        // no other loss in this robot (B = 0, no link friction)
+        assert!(p.dissipated() > 1e-3, "{}", p.dissipated());
+        let balance = e1 - e0 - (p.work_in() - p.dissipated());
+        assert!(balance.abs() < 1e-8 * e0.abs().max(1.0), "balance {balance:e}");
+        // applied motor disturbance: w − f_c tanh(θ̇ / v_m)
+        let w = one(1e-3);
+        let mut applied = one(0.0);
+        p.set_disturbance(&one(0.0), &w, &mut applied).unwrap();
+        let thd = p.state().thetad[0];
+        let want = 1e-3 - 2e-3 * (thd / 5.0).tanh();
+        assert!((applied[0] - want).abs() < 1e-15, "{} vs {want}", applied[0]);
+        // invalid settings are rejected with the joint named
+        let e = p.set_motor_friction(&one(-1.0), &one(5.0)).unwrap_err();
+        assert!(e.to_string().contains("motor coulomb"), "{e}");
+        assert!(p.set_motor_friction(&one(1.0), &one(0.0)).is_err());
+        assert!(p.set_disturbance(&one(0.0), &w, &mut DVector::zeros(2)).is_err());
+    }
+
+    #[test]
+    fn a_constant_motor_torque_moves_the_static_equilibrium() {
+        // J θ̈ = τ + w − K(θ/N − q)/N: at rest the spring carries N (τ + w)
+        let robot = single_link();
+        let mut p = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-4 }).unwrap();
+        p.reset(&FlexState::zeros(1)).unwrap();
+        let w = DVector::from_element(1, 0.01);
+        let mut applied = DVector::zeros(1);
+        p.set_disturbance(&DVector::zeros(1), &w, &mut applied).unwrap();
+        assert_eq!(applied[0], 0.01);
+        let mut x = FlexState::zeros(1);
+        p.derivative(&FlexState::zeros(1), &DVector::zeros(1), &mut x)
+            .unwrap();
+        // θ̈ = w / J at rest
+        assert!((x.thetad[0] - 0.01 / 2.6e-5).abs() < 1e-9);
     }
 }

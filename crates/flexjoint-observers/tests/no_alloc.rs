@@ -1,0 +1,95 @@
+//! The observer updates do not allocate: a counting global allocator
+//! measures it. One test in this file, so no other test thread allocates
+//! meanwhile.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use flexjoint_core::{FlexState, Measurement, Observer};
+use flexjoint_model::Robot;
+use flexjoint_observers::{
+    Ekf, EkfNoise, FiniteDifference, HighGain, HighGainGains, Luenberger, LuenbergerPoles,
+};
+use nalgebra::DVector;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    f();
+    ALLOCS.load(Ordering::SeqCst) - before
+}
+
+/// 200 updates along a moving measurement, after a first (warm-up) one.
+fn updates(obs: &mut dyn Observer) -> usize {
+    let mut y = Measurement::zeros(3);
+    y.q[2] = 0.05;
+    obs.reset(&y);
+    let tau = DVector::from_vec(vec![0.01, -0.005, 0.001]);
+    obs.update(&y, &tau, 1e-3);
+    allocations(|| {
+        for k in 0..200 {
+            let s = f64::from(k) * 1e-3;
+            y.q[0] = 0.2 * s;
+            y.q[1] = -0.1 * s;
+            y.theta[0] = 360.0 * 0.2 * s;
+            y.theta[1] = -320.0 * 0.1 * s;
+            y.theta[2] = 2000.0 * 0.05;
+            obs.update(&y, &tau, 1e-3);
+        }
+    })
+}
+
+#[test]
+fn observer_updates_do_not_allocate() {
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
+    let robot = Robot::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/rcmm/rcmm.toml"
+    ))
+    .unwrap();
+    let (m, j) = (robot.model.clone(), robot.joints.clone());
+    let mut ehgo = HighGain::ehgo(m.clone(), j.clone(), &HighGainGains::paper()).unwrap();
+    assert_eq!(updates(&mut ehgo), 0, "ehgo");
+    let hgo_gains = HighGainGains {
+        beta: vec![6.0, 11.0],
+        ..HighGainGains::paper()
+    };
+    let mut hgo = HighGain::hgo(m.clone(), j.clone(), &hgo_gains).unwrap();
+    assert_eq!(updates(&mut hgo), 0, "hgo");
+    let mut x0 = FlexState::zeros(3);
+    x0.q[2] = 0.05;
+    x0.theta[2] = 100.0;
+    let mut lu = Luenberger::new(m.clone(), j.clone(), &x0, &LuenbergerPoles::paper(), 1e-3).unwrap();
+    assert_eq!(updates(&mut lu), 0, "luenberger");
+    let mut ekf = Ekf::new(
+        m,
+        j,
+        &EkfNoise::with_encoders(1e-5, 1e-3),
+        true,
+        &x0.q,
+        1e-3,
+    )
+    .unwrap();
+    assert_eq!(updates(&mut ekf), 0, "ekf");
+    let mut fd = FiniteDifference::new(3);
+    assert_eq!(updates(&mut fd), 0, "finite difference");
+}

@@ -1,0 +1,73 @@
+//! The controller comparison scenarios run with the EHGO in the loop and
+//! track; the paper's literal gains are flagged before the run.
+
+use std::path::Path;
+
+use flexjoint_scenario::{build, check, has_errors, run, Scenario, Severity};
+
+fn path(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots/rcmm/scenarios")
+        .join(name)
+}
+
+fn run_file(name: &str, overrides: &[&str]) -> flexjoint_scenario::RunOutput {
+    let o: Vec<String> = overrides.iter().map(|s| (*s).to_owned()).collect();
+    let (s, d) = Scenario::from_file(&path(name), &o).unwrap();
+    let mut b = build(s, &d, name).unwrap();
+    run(&mut b, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn every_controller_scenario_passes_check_and_tracks() {
+    // bounds: a few percent of the 1 rad amplitude on the soft joints
+    // (docs/controllers.md has the measured values), and the instrument held
+    for (name, q1, q2) in [
+        ("adaptive.toml", 0.08, 0.02),
+        ("pd.toml", 0.08, 0.02),
+        ("singular_perturbation.toml", 0.08, 0.02),
+        ("exact.toml", 0.01, 0.005),
+    ] {
+        let (s, d) = Scenario::from_file(&path(name), &[]).unwrap();
+        let mut b = build(s, &d, name).unwrap();
+        let findings = check(&mut b);
+        assert!(!has_errors(&findings), "{name}: {:?}", findings.iter().filter(|f| f.severity == Severity::Error).collect::<Vec<_>>());
+        let out = run(&mut b, &mut |_| {}).unwrap();
+        assert!(out.error.is_none(), "{name}: {:?}", out.error);
+        let rms = &out.metrics.tracking.rms;
+        assert!(rms[0] < q1 && rms[1] < q2 && rms[2] < 2e-3, "{name}: {rms:?}");
+    }
+}
+
+#[test]
+fn the_paper_gains_are_flagged_and_fail() {
+    let (s, d) = Scenario::from_file(&path("adaptive_paper_gains.toml"), &[]).unwrap();
+    let mut b = build(s, &d, "adaptive_paper_gains.toml").unwrap();
+    let findings = check(&mut b);
+    assert!(
+        findings
+            .iter()
+            .any(|f| f.severity == Severity::Error && f.topic == "discrete-stability"),
+        "{findings:?}"
+    );
+    let out = run(&mut b, &mut |_| {}).unwrap();
+    // saturated at the torque limits and far from the reference
+    assert!(out.error.is_some() || out.metrics.tracking.rms[0] > 0.3, "{:?}", out.metrics.tracking.rms);
+}
+
+#[test]
+fn the_exact_controller_is_insensitive_to_softer_joints() {
+    // the softer springs need large torques at the friction reversals to
+    // rewind them (docs/controllers.md): compare the laws without the limits
+    let common = ["duration=12", "metrics.after_s=6", "actuators.max_torque=1e6"];
+    let stiff = run_file("exact.toml", &common);
+    let mut o = common.to_vec();
+    o.push("stiffness_scale=0.1");
+    let soft = run_file("exact.toml", &o);
+    assert!(stiff.error.is_none() && soft.error.is_none());
+    // ten times softer joints: the error grows by less than a factor of three
+    for j in 0..2 {
+        let (a, b) = (stiff.metrics.tracking.rms[j], soft.metrics.tracking.rms[j]);
+        assert!(b < 3.0 * a + 1e-3, "joint {j}: {a} at K, {b} at K/10");
+    }
+}

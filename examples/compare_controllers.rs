@@ -1,0 +1,35 @@
+//! Compares the controllers on the RCMM with the same reference, EHGO,
+//! quantized noisy encoders, torque limits and model errors
+//! (robots/rcmm/scenarios/{adaptive,pd,singular_perturbation,exact}.toml),
+//! at the paper's joint stiffness and with every joint 10× softer and 10×
+//! stiffer (`stiffness_scale`). Prints the markdown table of
+//! docs/controllers.md.
+//!
+//! Run: `cargo run --release --example compare_controllers`
+
+use std::path::Path;
+
+use flexjoint::scenario::{compare_controllers, markdown};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/rcmm/scenarios");
+    let rows = compare_controllers(
+        &dir,
+        &["adaptive", "pd", "singular_perturbation", "exact"],
+        &[("K", 1.0), ("K/10", 0.1), ("10 K", 10.0)],
+        &[],
+        &mut |what| eprintln!("ran {what}"),
+    )?;
+    println!("With the drives' torque limits of the scenarios (5, 1, 0.5 N·m):\n");
+    print!("{}", markdown(&rows));
+    let unlimited = compare_controllers(
+        &dir,
+        &["adaptive", "pd", "singular_perturbation", "exact"],
+        &[("K", 1.0), ("K/10", 0.1), ("10 K", 10.0)],
+        &["actuators.max_torque=1e6".to_owned()],
+        &mut |what| eprintln!("ran {what} without torque limits"),
+    )?;
+    println!("\nWithout torque limits (the laws alone; the peak-torque column shows what they ask for):\n");
+    print!("{}", markdown(&unlimited));
+    Ok(())
+}
