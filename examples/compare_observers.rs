@@ -90,7 +90,7 @@ fn record_run(built: &mut Built) -> Result<Record, Box<dyn std::error::Error>> {
 /// finite-difference baseline.
 enum Candidate {
     Model(Box<dyn StateObserver>),
-    Difference(FiniteDifference),
+    Difference(Box<FiniteDifference>),
 }
 
 /// Replays the record; `offset` imposes an initial error after the reset.
@@ -348,12 +348,21 @@ fn rows_for(
     for (name, cfg, extended) in configs() {
         let obs = model_observer(&cfg, robot, &built.initial, dt, &built.sensors, name)?
             .ok_or("not a model-based observer")?;
-        rows.push(evaluate(name, Candidate::Model(obs), extended, rec, dt, dq, dqd, 1.0));
+        rows.push(evaluate(
+            name,
+            Candidate::Model(obs),
+            extended,
+            rec,
+            dt,
+            dq,
+            dqd,
+            1.0,
+        ));
     }
     let n = built.joint_names.len();
     rows.push(evaluate(
         "finite differences of the encoders",
-        Candidate::Difference(FiniteDifference::new(n)),
+        Candidate::Difference(Box::new(FiniteDifference::new(n))),
         false,
         rec,
         dt,
@@ -380,8 +389,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rms(window.iter().map(|&k| rec.sigma[k][1])),
     ];
     println!(
-        "Estimation experiment {} ({} s at {} Hz, {} samples), metrics for t ≥ 1 s.\n",
-        "robots/rcmm/scenarios/observer.toml",
+        "Estimation experiment robots/rcmm/scenarios/observer.toml ({} s at {} Hz, {} samples), metrics for t ≥ 1 s.\n",
         built.scenario.duration,
         built.scenario.control_rate_hz,
         rec.t.len()

@@ -29,13 +29,13 @@
 //! # Ok::<(), flexjoint::model::ModelError>(())
 //! ```
 
+pub use flexjoint_control as control;
 pub use flexjoint_core as core;
 pub use flexjoint_core::{
     ControlInput, Controller, Estimate, FlexState, JointParams, Measurement, Observer, Plant,
     ReferenceSample, Stribeck, Trajectory, Transmission,
 };
 pub use flexjoint_model as model;
-pub use flexjoint_control as control;
 pub use flexjoint_observers as observers;
 pub use flexjoint_scenario as scenario;
 pub use flexjoint_sim as sim;

@@ -22,8 +22,7 @@ use std::path::Path;
 use flexjoint::core::{Estimate, FlexState, Measurement, Observer, Plant};
 use flexjoint::model::{crba, gravity, Data, Robot};
 use flexjoint::observers::{
-    hurwitz, polynomial_roots, HighGain, HighGainGains, Luenberger, LuenbergerPoles,
-    StateObserver,
+    hurwitz, polynomial_roots, HighGain, HighGainGains, Luenberger, LuenbergerPoles, StateObserver,
 };
 use flexjoint::sim::{IntegratorConfig, NativePlant};
 use nalgebra::{DMatrix, DVector};
@@ -79,8 +78,6 @@ fn plant_at(r: &Robot, q0: &DVector<f64>, step: f64) -> (NativePlant, FlexState)
 struct Outcome {
     /// per joint: peak |q̂̇ − q̇|, bound 2 k_link ‖η_link(0)‖
     link_peak: Vec<(f64, f64)>,
-    /// per joint: peak |θ̂̇ − θ̇|, bound 2 k_motor ‖η_motor(0)‖
-    motor_peak: Vec<(f64, f64)>,
     /// largest |error| over the last 10 % of the run: q, q̇, θ, θ̇
     final_err: [f64; 4],
     /// the same at the start
@@ -110,19 +107,11 @@ fn run_ehgo(
     e.thetad += &offset.thetad;
     e.sigma += &offset.sigma;
     obs.set_estimate(&e);
-    let eps = obs.epsilon().to_vec();
     let mut link_peak = Vec::new();
-    let mut motor_peak = Vec::new();
-    for i in 0..n {
-        let (kl, km) = obs.peaking_constants(i);
-        let j = &r.joints[i];
-        let eta_l = ((offset.q[i] / eps[i]).powi(2) + offset.qd[i].powi(2)).sqrt();
-        // motor channel η = (ẽ_θ/ε², ẽ_θ̇/ε, ẽ_σ/J): the motor velocity is ε η₂
-        let eta_m = ((offset.thetad[i] / eps[i]).powi(2)
-            + (offset.sigma[i] / j.motor_inertia).powi(2))
-        .sqrt();
-        link_peak.push((0.0_f64, 2.0 * kl * eta_l));
-        motor_peak.push((0.0_f64, 2.0 * km * eps[i] * eta_m));
+    for (i, eps) in obs.epsilon().iter().enumerate() {
+        let (k_link, _) = obs.peaking_constants(i);
+        let eta = ((offset.q[i] / eps).powi(2) + offset.qd[i].powi(2)).sqrt();
+        link_peak.push((0.0_f64, 2.0 * k_link * eta));
     }
     let mut data = Data::new(&r.model);
     let mut tau = DVector::zeros(n);
@@ -133,15 +122,14 @@ fn run_ehgo(
     for k in 0..=steps {
         let x = plant.state();
         let est = obs.estimate();
-        for i in 0..n {
+        for (i, peak) in link_peak.iter_mut().enumerate() {
             let errs = [
                 (est.q[i] - x.q[i]).abs(),
                 (est.qd[i] - x.qd[i]).abs(),
                 (est.theta[i] - x.theta[i]).abs(),
                 (est.thetad[i] - x.thetad[i]).abs(),
             ];
-            link_peak[i].0 = link_peak[i].0.max(errs[1]);
-            motor_peak[i].0 = motor_peak[i].0.max(errs[3]);
+            peak.0 = peak.0.max(errs[1]);
             if k == 0 {
                 for (a, b) in initial_err.iter_mut().zip(errs) {
                     *a = a.max(b);
@@ -168,7 +156,6 @@ fn run_ehgo(
     }
     Outcome {
         link_peak,
-        motor_peak,
         final_err,
         initial_err,
     }
@@ -185,16 +172,15 @@ fn check_outcome(o: &Outcome, what: &str) -> Result<(), TestCaseError> {
             "{what}: joint {i} link velocity peak {peak} above the bound {bound}"
         );
     }
-    // the motor channel is not bounded this way: through the spring, a link
+    // The motor channel is not bounded this way: through the spring, a link
     // position error drives the motor acceleration estimate by K ẽ_q /(N J)
     // (626 rad/s² per 0.02 rad on joint 1), which the bound of the pure
-    // chain ignores; the motor estimates are checked for convergence only
-    let _ = &o.motor_peak;
-    // converged: every error a small fraction of where it started (or tiny)
+    // chain ignores; the motor estimates are checked for convergence only.
+    // Converged: every error a small fraction of where it started (or tiny).
     let floor = [1e-5, 1e-3, 1e-3, 0.1];
-    for c in 0..4 {
+    for (c, fl) in floor.iter().enumerate() {
         prop_assert!(
-            o.final_err[c] <= 0.01 * o.initial_err[c] + floor[c],
+            o.final_err[c] <= 0.01 * o.initial_err[c] + fl,
             "{what}: component {c} did not converge: {} from {}",
             o.final_err[c],
             o.initial_err[c]

@@ -292,19 +292,47 @@ impl Ekf {
         let ext = self.extended;
         self.base.copy_from_slice(self.x.as_slice());
         self.zbuf.copy_from_slice(self.x.as_slice());
-        let mut ok = eval_into(&mut self.fm, &mut self.sigma, ext, &self.zbuf, tau, &mut self.k1);
+        let mut ok = eval_into(
+            &mut self.fm,
+            &mut self.sigma,
+            ext,
+            &self.zbuf,
+            tau,
+            &mut self.k1,
+        );
         for i in 0..d {
             self.zbuf[i] = self.base[i] + 0.5 * h * self.k1[i];
         }
-        ok &= eval_into(&mut self.fm, &mut self.sigma, ext, &self.zbuf, tau, &mut self.k2);
+        ok &= eval_into(
+            &mut self.fm,
+            &mut self.sigma,
+            ext,
+            &self.zbuf,
+            tau,
+            &mut self.k2,
+        );
         for i in 0..d {
             self.zbuf[i] = self.base[i] + 0.5 * h * self.k2[i];
         }
-        ok &= eval_into(&mut self.fm, &mut self.sigma, ext, &self.zbuf, tau, &mut self.k3);
+        ok &= eval_into(
+            &mut self.fm,
+            &mut self.sigma,
+            ext,
+            &self.zbuf,
+            tau,
+            &mut self.k3,
+        );
         for i in 0..d {
             self.zbuf[i] = self.base[i] + h * self.k3[i];
         }
-        ok &= eval_into(&mut self.fm, &mut self.sigma, ext, &self.zbuf, tau, &mut self.k4);
+        ok &= eval_into(
+            &mut self.fm,
+            &mut self.sigma,
+            ext,
+            &self.zbuf,
+            tau,
+            &mut self.k4,
+        );
         if ok {
             for i in 0..d {
                 self.x[i] = self.base[i]
@@ -320,17 +348,35 @@ impl Ekf {
         let n = self.layout.dof();
         let ext = self.extended;
         self.zbuf.copy_from_slice(self.x.as_slice());
-        if !eval_into(&mut self.fm, &mut self.sigma, ext, &self.zbuf, tau, &mut self.f0) {
+        if !eval_into(
+            &mut self.fm,
+            &mut self.sigma,
+            ext,
+            &self.zbuf,
+            tau,
+            &mut self.f0,
+        ) {
             return false;
         }
         self.jac.fill(0.0);
         for k in 0..self.dim {
             let x0 = self.x[k];
             // positions and velocities in rad, motor angles scaled by their size
-            let scale = if (2 * n..d).contains(&k) { x0.abs().max(1.0) } else { 1.0 };
+            let scale = if (2 * n..d).contains(&k) {
+                x0.abs().max(1.0)
+            } else {
+                1.0
+            };
             let h = 1e-7 * scale;
             self.zbuf[k] = x0 + h;
-            let ok = eval_into(&mut self.fm, &mut self.sigma, ext, &self.zbuf, tau, &mut self.k1);
+            let ok = eval_into(
+                &mut self.fm,
+                &mut self.sigma,
+                ext,
+                &self.zbuf,
+                tau,
+                &mut self.k1,
+            );
             self.zbuf[k] = x0;
             if !ok {
                 return false;

@@ -236,9 +236,9 @@ impl FlexModel {
                     let tk = stiffness * (x[2 * n + s] / jp.gear_ratio - x[i]);
                     r += tk;
                     dx[2 * n + s] = x[2 * n + m + s];
-                    dx[2 * n + m + s] = (u - jp.motor_damping * x[2 * n + m + s]
-                        - tk / jp.gear_ratio)
-                        / jp.motor_inertia;
+                    dx[2 * n + m + s] =
+                        (u - jp.motor_damping * x[2 * n + m + s] - tk / jp.gear_ratio)
+                            / jp.motor_inertia;
                 }
                 _ => {
                     let nn = jp.gear_ratio;

@@ -270,12 +270,21 @@ mod tests {
     fn messages_name_the_polynomial_and_roots() {
         let e = check_hurwitz("observer.beta", &[1.0, 1.0, 2.0], 3).unwrap_err();
         let m = e.to_string();
-        assert!(m.contains("observer.beta") && m.contains("s³ + 1 s² + 1 s + 2"), "{m}");
+        assert!(
+            m.contains("observer.beta") && m.contains("s³ + 1 s² + 1 s + 2"),
+            "{m}"
+        );
         assert!(m.contains("not Hurwitz") && m.contains("roots"), "{m}");
         let e = check_epsilon(&[0.0], 3).unwrap_err().to_string();
-        assert!(e.contains("observer.epsilon = 0") && e.contains("ε > 0"), "{e}");
+        assert!(
+            e.contains("observer.epsilon = 0") && e.contains("ε > 0"),
+            "{e}"
+        );
         assert!(check_epsilon(&[0.1, 0.2], 3).is_err());
         assert_eq!(check_epsilon(&[0.1], 2).unwrap(), vec![0.1, 0.1]);
-        assert_eq!(describe_polynomial(&[3.0, 2.0]), "s² + 3 s + 2 (roots -1, -2)");
+        assert_eq!(
+            describe_polynomial(&[3.0, 2.0]),
+            "s² + 3 s + 2 (roots -1, -2)"
+        );
     }
 }

@@ -132,7 +132,11 @@ impl HighGain {
     /// [`Error::InvalidParameter`] for `ε ≤ 0`, [`Error::Invalid`] for gains
     /// whose polynomial is not Hurwitz or of the wrong degree, and errors
     /// of invalid joint data.
-    pub fn ehgo(model: Model, joints: Vec<JointParams>, gains: &HighGainGains) -> Result<Self, Error> {
+    pub fn ehgo(
+        model: Model,
+        joints: Vec<JointParams>,
+        gains: &HighGainGains,
+    ) -> Result<Self, Error> {
         Self::new(model, joints, gains, true)
     }
 
@@ -140,7 +144,11 @@ impl HighGain {
     ///
     /// # Errors
     /// As [`HighGain::ehgo`].
-    pub fn hgo(model: Model, joints: Vec<JointParams>, gains: &HighGainGains) -> Result<Self, Error> {
+    pub fn hgo(
+        model: Model,
+        joints: Vec<JointParams>,
+        gains: &HighGainGains,
+    ) -> Result<Self, Error> {
         Self::new(model, joints, gains, false)
     }
 
@@ -232,12 +240,22 @@ impl HighGain {
     /// polynomial over ε (motor; the link channel of a rigid joint of an
     /// EHGO uses β).
     #[must_use]
-    pub fn channel_poles(&self, i: usize) -> (Vec<nalgebra::Complex<f64>>, Vec<nalgebra::Complex<f64>>) {
+    pub fn channel_poles(
+        &self,
+        i: usize,
+    ) -> (Vec<nalgebra::Complex<f64>>, Vec<nalgebra::Complex<f64>>) {
         let e = self.epsilon[i];
         let rigid_ext = self.extended && !self.joints[i].is_elastic();
-        let link_poly = if rigid_ext { &self.gains.beta } else { &self.gains.alpha };
+        let link_poly = if rigid_ext {
+            &self.gains.beta
+        } else {
+            &self.gains.alpha
+        };
         let scale = |c: &[f64]| -> Vec<nalgebra::Complex<f64>> {
-            crate::gains::polynomial_roots(c).iter().map(|z| z / e).collect()
+            crate::gains::polynomial_roots(c)
+                .iter()
+                .map(|z| z / e)
+                .collect()
         };
         let motor = if self.joints[i].is_elastic() {
             scale(&self.gains.beta)
@@ -258,7 +276,11 @@ impl HighGain {
     #[must_use]
     pub fn peaking_constants(&self, i: usize) -> (f64, f64) {
         let rigid_ext = self.extended && !self.joints[i].is_elastic();
-        let link = if rigid_ext { &self.gains.beta } else { &self.gains.alpha };
+        let link = if rigid_ext {
+            &self.gains.beta
+        } else {
+            &self.gains.alpha
+        };
         let motor = if self.joints[i].is_elastic() {
             sup_exp_norm(&self.gains.beta)
         } else {
@@ -364,7 +386,10 @@ pub(crate) fn force_and_slope(f: &flexjoint_core::Stribeck, v: f64) -> (f64, f64
     } else {
         (f.smooth_sign(v), 0.0)
     };
-    (level * s + f.viscous * v, level * ds + dlevel * s + f.viscous)
+    (
+        level * s + f.viscous * v,
+        level * ds + dlevel * s + f.viscous,
+    )
 }
 
 /// `sup_{s ≥ 0} ‖exp(A₀ s)‖₂` of the companion matrix of the monic
@@ -557,6 +582,6 @@ mod tests {
         let k = sup_exp_norm(&[3.0, 2.0]);
         assert!((1.0..3.0).contains(&k), "{k}");
         let k3 = sup_exp_norm(&[6.0, 11.0, 6.0]);
-        assert!(k3 >= 1.0 && k3 < 20.0, "{k3}");
+        assert!((1.0..20.0).contains(&k3), "{k3}");
     }
 }

@@ -157,7 +157,11 @@ impl Luenberger {
         let mut xp = x0.clone();
         let (mut fp, mut fmv) = (vec![0.0; d], vec![0.0; d]);
         for k in 0..d {
-            let scale = if k < 2 * n { 1.0 } else { 1.0_f64.max(x0[k].abs()) };
+            let scale = if k < 2 * n {
+                1.0
+            } else {
+                1.0_f64.max(x0[k].abs())
+            };
             let h = 1e-6 * scale;
             xp[k] = x0[k] + h;
             let ok1 = fm.derivative(&xp, &zero_tau, &zero_sigma, &mut fp);
@@ -274,7 +278,12 @@ impl Luenberger {
         let pi: Vec<usize> = (0..np).map(|p| self.layout.position_index(p)).collect();
         let vi: Vec<usize> = (0..np).map(|p| self.layout.velocity_index(p)).collect();
         let block = |r: &[usize], c: &[usize]| DMatrix::from_fn(np, np, |i, j| phi[(r[i], c[j])]);
-        let (ppp, ppv, pvp, pvv) = (block(&pi, &pi), block(&pi, &vi), block(&vi, &pi), block(&vi, &vi));
+        let (ppp, ppv, pvp, pvv) = (
+            block(&pi, &pi),
+            block(&pi, &vi),
+            block(&vi, &pi),
+            block(&vi, &vi),
+        );
         let ppv_inv = ppv.clone().try_inverse().ok_or_else(|| {
             Error::Invalid(format!(
                 "luenberger: the position-velocity block of e^(A T) is singular at T = {t} s"
@@ -284,7 +293,11 @@ impl Luenberger {
         let mut a1 = DMatrix::zeros(np, np);
         let mut a0 = DMatrix::zeros(np, np);
         for p in 0..np {
-            let pl = if p < n { self.poles.link } else { self.poles.motor };
+            let pl = if p < n {
+                self.poles.link
+            } else {
+                self.poles.motor
+            };
             let (z1, z2) = ((pl[0] * t).exp(), (pl[1] * t).exp());
             a1[(p, p)] = z1 + z2;
             a0[(p, p)] = z1 * z2;
@@ -318,7 +331,8 @@ impl Luenberger {
     }
 
     fn publish(&mut self) {
-        self.layout.unpack(self.x.as_slice(), &self.ratio, &mut self.est);
+        self.layout
+            .unpack(self.x.as_slice(), &self.ratio, &mut self.est);
         self.est.sigma.fill(0.0);
     }
 }

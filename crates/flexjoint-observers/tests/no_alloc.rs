@@ -1,8 +1,9 @@
 //! The observer updates do not allocate: a counting global allocator
-//! measures it. One test in this file, so no other test thread allocates
-//! meanwhile.
+//! measures it, counting only the allocations of the thread that measures
+//! (the test harness's own threads may allocate at any time).
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use flexjoint_core::{FlexState, Measurement, Observer};
@@ -15,16 +16,26 @@ use nalgebra::DVector;
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static MEASURING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if MEASURING.with(Cell::get) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -34,7 +45,9 @@ static GLOBAL: Counting = Counting;
 
 fn allocations(f: impl FnOnce()) -> usize {
     let before = ALLOCS.load(Ordering::SeqCst);
+    MEASURING.with(|m| m.set(true));
     f();
+    MEASURING.with(|m| m.set(false));
     ALLOCS.load(Ordering::SeqCst) - before
 }
 
@@ -78,7 +91,8 @@ fn observer_updates_do_not_allocate() {
     let mut x0 = FlexState::zeros(3);
     x0.q[2] = 0.05;
     x0.theta[2] = 100.0;
-    let mut lu = Luenberger::new(m.clone(), j.clone(), &x0, &LuenbergerPoles::paper(), 1e-3).unwrap();
+    let mut lu =
+        Luenberger::new(m.clone(), j.clone(), &x0, &LuenbergerPoles::paper(), 1e-3).unwrap();
     assert_eq!(updates(&mut lu), 0, "luenberger");
     let mut ekf = Ekf::new(
         m,

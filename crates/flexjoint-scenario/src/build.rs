@@ -212,7 +212,9 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
             }),
         }),
         ControllerConfig::Adaptive(c) => crate::controllers::adaptive(c, &model_robot, source)?,
-        ControllerConfig::SingularPerturbation(c) => crate::controllers::composite(c, &model_robot, source)?,
+        ControllerConfig::SingularPerturbation(c) => {
+            crate::controllers::composite(c, &model_robot, source)?
+        }
         ControllerConfig::Exact(c) => crate::controllers::exact(c, &model_robot, source)?,
     };
 
@@ -229,7 +231,7 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
                 &sensors,
                 source,
             )?
-                .ok_or_else(|| input(format!("{source}: observer: not model-based")))?;
+            .ok_or_else(|| input(format!("{source}: observer: not model-based")))?;
             let offset = observer_offset(other);
             if offset.is_zero() {
                 Some(Box::new(Plain(obs)))
@@ -328,9 +330,13 @@ pub fn model_observer(
                 beta: beta.clone(),
             };
             if matches!(cfg, ObserverConfig::Ehgo { .. }) {
-                Some(Box::new(HighGain::ehgo(model(), joints(), &gains).map_err(err)?))
+                Some(Box::new(
+                    HighGain::ehgo(model(), joints(), &gains).map_err(err)?,
+                ))
             } else {
-                Some(Box::new(HighGain::hgo(model(), joints(), &gains).map_err(err)?))
+                Some(Box::new(
+                    HighGain::hgo(model(), joints(), &gains).map_err(err)?,
+                ))
             }
         }
         ObserverConfig::Luenberger {
@@ -371,7 +377,10 @@ pub fn model_observer(
                 EkfNoise::encoder_std(link_res, cfg_s.link.noise_std),
                 EkfNoise::encoder_std(sensors.motor_resolution(), cfg_s.motor.noise_std),
             );
-            let fixed = |v: &Option<Vec<f64>>, key: &str, len: usize| -> Result<Option<Vec<f64>>, ScenarioError> {
+            let fixed = |v: &Option<Vec<f64>>,
+                         key: &str,
+                         len: usize|
+             -> Result<Option<Vec<f64>>, ScenarioError> {
                 match v {
                     Some(v) if v.len() != len => Err(input(format!(
                         "{source}: {key}: expected {len} values, got {}",
@@ -398,11 +407,7 @@ pub fn model_observer(
 }
 
 /// ε as one value (every joint) or one per joint.
-fn epsilon_values(
-    e: &PerJoint,
-    n: usize,
-    source: &str,
-) -> Result<Vec<f64>, ScenarioError> {
+fn epsilon_values(e: &PerJoint, n: usize, source: &str) -> Result<Vec<f64>, ScenarioError> {
     match e {
         PerJoint::All(v) => Ok(vec![*v]),
         PerJoint::Each(_) => Ok(expand_raw(e, "observer.epsilon", n, source)?),
@@ -410,7 +415,8 @@ fn epsilon_values(
 }
 
 fn expand_raw(v: &PerJoint, key: &str, n: usize, source: &str) -> Result<Vec<f64>, ScenarioError> {
-    v.expand(key, n).map_err(|m| input(format!("{source}: {m}")))
+    v.expand(key, n)
+        .map_err(|m| input(format!("{source}: {m}")))
 }
 
 fn observer_offset(cfg: &ObserverConfig) -> EstimateOffset {

@@ -10,7 +10,9 @@
 //! 3. the spectral radius of the zero-order-hold loop map at the control
 //!    rate, and the largest control period that keeps it below one;
 //! 4. the stability of the configured integrator step;
-//! 5. the observer gains ([`hurwitz`]);
+//! 5. the observer: its gains ([`hurwitz`], ε > 0), the discrete-time
+//!    stability of its correction chains at the control rate, and the
+//!    spectral radius of its linearised error map over one period;
 //! 6. gravity torque and the first command against the actuator limits,
 //!    Tomei's gain condition and the encoder resolutions.
 //!
@@ -87,7 +89,9 @@ impl Finding {
     pub const DISCRETE_STABILITY: &'static str = "discrete-stability";
     /// Stability of the integrator step, `|R(λ h)| ≤ 1`.
     pub const INTEGRATOR: &'static str = "integrator";
-    /// Observer gains (Routh–Hurwitz, [`hurwitz`]).
+    /// Observer gains (Routh–Hurwitz, [`hurwitz`], ε > 0), the sampled
+    /// correction chains at the control rate and the spectral radius of the
+    /// observer's linearised error map.
     pub const OBSERVER: &'static str = "observer";
     /// Motor torque `G_i(q0)/N_i` against `actuators.max_torque`.
     pub const GRAVITY_TORQUE: &'static str = "gravity-torque";
@@ -155,42 +159,7 @@ pub fn has_errors(findings: &[Finding]) -> bool {
 /// ```
 #[must_use]
 pub fn hurwitz(coeffs: &[f64]) -> bool {
-    if coeffs.iter().any(|c| !c.is_finite()) {
-        return false;
-    }
-    // Routh array rows: row k holds the coefficients a_k, a_{k+2}, … of
-    // a_0 sⁿ + a_1 sⁿ⁻¹ + … with a_0 = 1.
-    let mut a = Vec::with_capacity(coeffs.len() + 1);
-    a.push(1.0);
-    a.extend_from_slice(coeffs);
-    let n = coeffs.len();
-    if n == 0 {
-        return true;
-    }
-    let width = n / 2 + 1;
-    let row = |start: usize| -> Vec<f64> {
-        (0..width)
-            .map(|j| a.get(start + 2 * j).copied().unwrap_or(0.0))
-            .collect()
-    };
-    let mut prev = row(0);
-    let mut cur = row(1);
-    for _ in 0..n {
-        // every first-column entry must be positive (the first is a_0 = 1)
-        if cur[0] <= 0.0 {
-            return false;
-        }
-        let next: Vec<f64> = (0..width)
-            .map(|j| {
-                let p1 = prev.get(j + 1).copied().unwrap_or(0.0);
-                let c1 = cur.get(j + 1).copied().unwrap_or(0.0);
-                (cur[0] * p1 - prev[0] * c1) / cur[0]
-            })
-            .collect();
-        prev = cur;
-        cur = next;
-    }
-    true
+    flexjoint_observers::hurwitz(coeffs)
 }
 
 /// Analyses `built` before it runs and returns the findings, most basic
@@ -218,7 +187,13 @@ pub fn hurwitz(coeffs: &[f64]) -> bool {
 ///    every eigenvalue of `A` with the friction slope at zero velocity;
 ///    Dormand–Prince: the largest step with `|R₅(λh)| ≤ 1`,
 ///    `R₅(z) = Σ_{k≤5} z^k/k! + z⁶/600`, and the steps it forces;
-/// 5. observer gains;
+/// 5. observer: Hurwitz gains and ε (built with the controller's model, as
+///    the run does; invalid gains are an error), the spectral radius of
+///    the sampled correction chains (`chain_spectral_radius`, Error above
+///    one, with the smallest stable ε), and the spectral radius of the
+///    observer's linearised error map `∂x̂_(k+1)/∂x̂_k` over one period at
+///    the observer model's rest point at `q₀` (at rest and moving at
+///    `q̇ = 10 v_s`; Error above one);
 /// 6. `|G_i(q₀)|/N_i` against the torque limit (Error above, Warning above
 ///    80 %), the first command `|τ_i(0)|` (Warning above 80 %), Tomei's `chain_stiffness() > α = max_q ‖∂G/∂q‖₂` for PD, and the
 ///    encoder resolutions.
@@ -1627,8 +1602,7 @@ fn gain_findings(cfg: &ObserverConfig, kind: &str, ctx: &Context, out: &mut Vec<
                      noise r = {}",
                     if *disturbance { 5 } else { 4 },
                     q.as_deref().map_or("default".to_owned(), vec_str),
-                    r.as_deref()
-                        .map_or("from the encoders".to_owned(), vec_str)
+                    r.as_deref().map_or("from the encoders".to_owned(), vec_str)
                 ),
             ));
         }
@@ -1721,7 +1695,11 @@ fn error_map_findings(
             return;
         };
         worst = worst.max(rho);
-        let decay = if rho > 0.0 { -rho.ln() / t } else { f64::INFINITY };
+        let decay = if rho > 0.0 {
+            -rho.ln() / t
+        } else {
+            f64::INFINITY
+        };
         parts.push(format!(
             "{} {label} (slowest error decay {} 1/s)",
             g6(rho),

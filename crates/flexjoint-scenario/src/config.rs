@@ -472,7 +472,11 @@ impl Scenario {
             );
         }
         if !(self.stiffness_scale.is_finite() && self.stiffness_scale > 0.0) {
-            return bad("stiffness_scale", self.stiffness_scale, "must be a positive factor");
+            return bad(
+                "stiffness_scale",
+                self.stiffness_scale,
+                "must be a positive factor",
+            );
         }
         if !(self.control_rate_hz.is_finite() && self.control_rate_hz > 0.0) {
             return bad(

@@ -261,10 +261,24 @@ fn hurwitz_known_polynomials() {
 #[test]
 fn estimation_experiment_checks_its_observer() {
     let f = findings("observer.toml", &[]);
-    assert!(!has_errors(&f), "{:#?}", f.iter().filter(|x| x.severity == Severity::Error).collect::<Vec<_>>());
+    assert!(
+        !has_errors(&f),
+        "{:#?}",
+        f.iter()
+            .filter(|x| x.severity == Severity::Error)
+            .collect::<Vec<_>>()
+    );
     let obs: Vec<&Finding> = f.iter().filter(|x| x.topic == Finding::OBSERVER).collect();
-    assert!(obs.iter().any(|x| x.message.contains("Hurwitz")), "{obs:#?}");
-    assert!(obs.iter().any(|x| x.message.contains("spectral radius of the linearised error map")), "{obs:#?}");
+    assert!(
+        obs.iter().any(|x| x.message.contains("Hurwitz")),
+        "{obs:#?}"
+    );
+    assert!(
+        obs.iter().any(|x| x
+            .message
+            .contains("spectral radius of the linearised error map")),
+        "{obs:#?}"
+    );
     // every observer kind is analysed
     for kind in [
         &["observer.kind=hgo", "observer.beta=[6, 11]"][..],
@@ -273,7 +287,11 @@ fn estimation_experiment_checks_its_observer() {
     ] {
         let f = findings("observer.toml", kind);
         assert!(errors_in(&f, Finding::OBSERVER).is_empty(), "{kind:?}");
-        assert!(f.iter().any(|x| x.topic == Finding::OBSERVER && x.message.contains("error map")), "{kind:?}");
+        assert!(
+            f.iter()
+                .any(|x| x.topic == Finding::OBSERVER && x.message.contains("error map")),
+            "{kind:?}"
+        );
     }
 }
 
@@ -298,7 +316,10 @@ fn invalid_observer_gains_are_rejected_when_the_scenario_is_built() {
         }
     };
     let e = build_err(&["observer.beta=[1, 1, 2]"]);
-    assert!(e.contains("observer.beta") && e.contains("not Hurwitz"), "{e}");
+    assert!(
+        e.contains("observer.beta") && e.contains("not Hurwitz"),
+        "{e}"
+    );
     let e = build_err(&["observer.epsilon=0"]);
     assert!(e.contains("observer.epsilon") && e.contains("ε > 0"), "{e}");
     let e = build_err(&["observer.alpha=[-3, 2]"]);

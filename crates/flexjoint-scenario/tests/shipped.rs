@@ -66,7 +66,10 @@ fn estimation_experiment_is_bounded_and_the_ehgo_tracks_sigma() {
     let (lo1, hi1) = range(out.trace.column("q", 0).unwrap());
     let (lo2, hi2) = range(out.trace.column("q", 1).unwrap());
     let (lo3, hi3) = range(out.trace.column("q", 2).unwrap());
-    assert!(hi1 - lo1 > 0.5 && hi2 - lo2 > 0.5, "q1 [{lo1}, {hi1}], q2 [{lo2}, {hi2}]");
+    assert!(
+        hi1 - lo1 > 0.5 && hi2 - lo2 > 0.5,
+        "q1 [{lo1}, {hi1}], q2 [{lo2}, {hi2}]"
+    );
     assert!(lo1 > -1.5 && hi1 < 1.5 && lo2 > -1.04 && hi2 < 1.04);
     assert!(lo3 > 0.0 && hi3 < 0.2, "d3 [{lo3}, {hi3}]");
     let o = out.metrics.observer.as_ref().unwrap();
@@ -79,22 +82,38 @@ fn estimation_experiment_is_bounded_and_the_ehgo_tracks_sigma() {
         let sigma = out.trace.column("sigma", j).unwrap();
         let rms = (sigma.iter().map(|s| s * s).sum::<f64>() / sigma.len() as f64).sqrt();
         assert!(rms > 1e-3, "joint {j}: the disturbance is visible ({rms})");
-        assert!(o.disturbance_rms[j] < 0.7 * rms, "joint {j}: {:?} vs {rms}", o.disturbance_rms);
+        assert!(
+            o.disturbance_rms[j] < 0.7 * rms,
+            "joint {j}: {:?} vs {rms}",
+            o.disturbance_rms
+        );
     }
 }
 
 #[test]
 fn with_an_exact_model_the_ehgo_is_accurate() {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/scenarios/observer.toml");
-    let o: Vec<String> = ["mismatch.gravity_percent=0", "mismatch.friction_percent=0", "duration=6"]
-        .iter()
-        .map(|s| (*s).to_owned())
-        .collect();
+    let o: Vec<String> = [
+        "mismatch.gravity_percent=0",
+        "mismatch.friction_percent=0",
+        "duration=6",
+    ]
+    .iter()
+    .map(|s| (*s).to_owned())
+    .collect();
     let (s, dir) = Scenario::from_file(&p, &o).unwrap();
     let mut b = build(s, &dir, "observer.toml").unwrap();
     let out = run(&mut b, &mut |_| {}).unwrap();
     assert!(out.error.is_none(), "{:?}", out.error);
     let m = out.metrics.observer.unwrap();
-    assert!(m.velocity_rms[0] < 2e-3 && m.velocity_rms[1] < 1e-2, "{:?}", m.velocity_rms);
-    assert!(m.position_rms[0] < 2e-4 && m.position_rms[1] < 5e-4, "{:?}", m.position_rms);
+    assert!(
+        m.velocity_rms[0] < 2e-3 && m.velocity_rms[1] < 1e-2,
+        "{:?}",
+        m.velocity_rms
+    );
+    assert!(
+        m.position_rms[0] < 2e-4 && m.position_rms[1] < 5e-4,
+        "{:?}",
+        m.position_rms
+    );
 }

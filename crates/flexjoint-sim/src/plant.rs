@@ -546,19 +546,28 @@ mod tests {
         // no other loss in this robot (B = 0, no link friction)
         assert!(p.dissipated() > 1e-3, "{}", p.dissipated());
         let balance = e1 - e0 - (p.work_in() - p.dissipated());
-        assert!(balance.abs() < 1e-8 * e0.abs().max(1.0), "balance {balance:e}");
+        assert!(
+            balance.abs() < 1e-8 * e0.abs().max(1.0),
+            "balance {balance:e}"
+        );
         // applied motor disturbance: w − f_c tanh(θ̇ / v_m)
         let w = one(1e-3);
         let mut applied = one(0.0);
         p.set_disturbance(&one(0.0), &w, &mut applied).unwrap();
         let thd = p.state().thetad[0];
         let want = 1e-3 - 2e-3 * (thd / 5.0).tanh();
-        assert!((applied[0] - want).abs() < 1e-15, "{} vs {want}", applied[0]);
+        assert!(
+            (applied[0] - want).abs() < 1e-15,
+            "{} vs {want}",
+            applied[0]
+        );
         // invalid settings are rejected with the joint named
         let e = p.set_motor_friction(&one(-1.0), &one(5.0)).unwrap_err();
         assert!(e.to_string().contains("motor coulomb"), "{e}");
         assert!(p.set_motor_friction(&one(1.0), &one(0.0)).is_err());
-        assert!(p.set_disturbance(&one(0.0), &w, &mut DVector::zeros(2)).is_err());
+        assert!(p
+            .set_disturbance(&one(0.0), &w, &mut DVector::zeros(2))
+            .is_err());
     }
 
     #[test]
@@ -569,7 +578,8 @@ mod tests {
         p.reset(&FlexState::zeros(1)).unwrap();
         let w = DVector::from_element(1, 0.01);
         let mut applied = DVector::zeros(1);
-        p.set_disturbance(&DVector::zeros(1), &w, &mut applied).unwrap();
+        p.set_disturbance(&DVector::zeros(1), &w, &mut applied)
+            .unwrap();
         assert_eq!(applied[0], 0.01);
         let mut x = FlexState::zeros(1);
         p.derivative(&FlexState::zeros(1), &DVector::zeros(1), &mut x)
