@@ -47,7 +47,9 @@ impl Controller for WindingPd {
             let n = j.gear_ratio;
             let wind = j.stiffness().map_or(0.0, |k| g[i] / k);
             let theta_d = n * (r.q[i] + wind);
-            tau[i] = self.kp[i] * (theta_d - e.theta[i]) + self.kd[i] * (n * r.qd[i] - e.thetad[i]) + g[i] / n;
+            tau[i] = self.kp[i] * (theta_d - e.theta[i])
+                + self.kd[i] * (n * r.qd[i] - e.thetad[i])
+                + g[i] / n;
         }
     }
 }
@@ -69,7 +71,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     assert_eq!(built.controller.dof(), n);
     let out = run(&mut built, &mut |_| {})?;
     let dir_out = Path::new("out/custom_controller");
-    let written = write_outputs(dir_out, &built, &out, "closed_loop.toml (custom controller)")?;
+    let written = write_outputs(
+        dir_out,
+        &built,
+        &out,
+        "closed_loop.toml (custom controller)",
+    )?;
     println!("custom controller on the RCMM, {} samples", out.trace.len());
     for (j, name) in built.joint_names.iter().enumerate() {
         println!(

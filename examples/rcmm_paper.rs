@@ -37,7 +37,10 @@ fn run_to(file: &Path, out: &Path) -> Result<String, Box<dyn std::error::Error>>
             if let Some(obs) = &m.observer {
                 line.push_str(&format!(
                     "; estimation RMS position {:.2e}, {:.2e} rad, velocity {:.2e}, {:.2e} rad/s",
-                    obs.position_rms[0], obs.position_rms[1], obs.velocity_rms[0], obs.velocity_rms[1]
+                    obs.position_rms[0],
+                    obs.position_rms[1],
+                    obs.velocity_rms[0],
+                    obs.velocity_rms[1]
                 ));
             }
         }

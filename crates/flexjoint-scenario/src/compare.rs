@@ -47,13 +47,18 @@ pub fn compare_one(
             let base = AdaptiveController::base_parameters_for(&b.robot.model, false)
                 .map_err(|e| ScenarioError::Input(e.to_string()))?;
             let err = |e: flexjoint_model::ModelError| ScenarioError::Input(e.to_string());
-            let truth = base.from_standard(&b.robot.model.inertial_parameters()).map_err(err)?;
+            let truth = base
+                .from_standard(&b.robot.model.inertial_parameters())
+                .map_err(err)?;
             let start = base
                 .from_standard(&b.model_robot.model.inertial_parameters())
                 .map_err(err)?;
             if pi.len() == truth.len() {
                 let scale = truth.norm();
-                Some(((&start - &truth).norm() / scale, (pi - &truth).norm() / scale))
+                Some((
+                    (&start - &truth).norm() / scale,
+                    (pi - &truth).norm() / scale,
+                ))
             } else {
                 None
             }
@@ -104,7 +109,11 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
             r.variant,
             split(&r.tracking_rms),
             split(&r.tracking_max),
-            join(&r.deflection_rate_rms[..r.deflection_rate_rms.len().min(2)], 1.0, 3),
+            join(
+                &r.deflection_rate_rms[..r.deflection_rate_rms.len().min(2)],
+                1.0,
+                3
+            ),
             join(&r.torque_max, 1.0, 3),
             r.adapted_error
                 .map_or_else(|| "–".to_owned(), |(a, b)| format!("{a:.3} → {b:.3}")),

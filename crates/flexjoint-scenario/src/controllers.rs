@@ -3,9 +3,9 @@
 //! has the equations, stability conditions and the RCMM gain sets).
 
 use flexjoint_control::{
-    AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, CompositeGains, CompositeOptions,
-    ExactGains, ExactOptions, ExactTracking, FrictionCompensation, Projection, SingularPerturbation,
-    DEFAULT_FD_STEP,
+    AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, CompositeGains,
+    CompositeOptions, ExactGains, ExactOptions, ExactTracking, FrictionCompensation, Projection,
+    SingularPerturbation, DEFAULT_FD_STEP,
 };
 use flexjoint_core::Controller;
 use flexjoint_model::Robot;
@@ -181,7 +181,11 @@ fn component(source: &str) -> impl Fn(flexjoint_core::Error) -> ScenarioError + 
 ///
 /// # Errors
 /// [`ScenarioError::Input`] naming the key for wrong lengths or invalid gains.
-pub fn adaptive(c: &AdaptiveConfig, robot: &Robot, source: &str) -> Result<Box<dyn Controller>, ScenarioError> {
+pub fn adaptive(
+    c: &AdaptiveConfig,
+    robot: &Robot,
+    source: &str,
+) -> Result<Box<dyn Controller>, ScenarioError> {
     let n = robot.model.dof();
     let p = AdaptiveController::base_parameters_for(&robot.model, c.adapt_gravity)
         .map_err(component(source))?
@@ -235,7 +239,8 @@ pub fn adaptive(c: &AdaptiveConfig, robot: &Robot, source: &str) -> Result<Box<d
         fd_step: c.fd_step,
     };
     Ok(Box::new(
-        AdaptiveController::new(robot.model.clone(), robot.joints.clone(), gains, options).map_err(component(source))?,
+        AdaptiveController::new(robot.model.clone(), robot.joints.clone(), gains, options)
+            .map_err(component(source))?,
     ))
 }
 
@@ -243,7 +248,11 @@ pub fn adaptive(c: &AdaptiveConfig, robot: &Robot, source: &str) -> Result<Box<d
 ///
 /// # Errors
 /// [`ScenarioError::Input`] naming the key for wrong lengths or invalid gains.
-pub fn composite(c: &CompositeConfig, robot: &Robot, source: &str) -> Result<Box<dyn Controller>, ScenarioError> {
+pub fn composite(
+    c: &CompositeConfig,
+    robot: &Robot,
+    source: &str,
+) -> Result<Box<dyn Controller>, ScenarioError> {
     let n = robot.model.dof();
     let gains = CompositeGains {
         kp: vector(&c.kp, "controller.kp", n, source)?,
@@ -267,7 +276,11 @@ pub fn composite(c: &CompositeConfig, robot: &Robot, source: &str) -> Result<Box
 /// # Errors
 /// [`ScenarioError::Input`] when neither `omega` nor all of `k0`…`k3` are
 /// given, for wrong lengths, or gains that are not Hurwitz.
-pub fn exact(c: &ExactConfig, robot: &Robot, source: &str) -> Result<Box<dyn Controller>, ScenarioError> {
+pub fn exact(
+    c: &ExactConfig,
+    robot: &Robot,
+    source: &str,
+) -> Result<Box<dyn Controller>, ScenarioError> {
     let n = robot.model.dof();
     let gains = match (&c.omega, &c.k0, &c.k1, &c.k2, &c.k3) {
         (Some(w), None, None, None, None) => {
@@ -289,11 +302,9 @@ pub fn exact(c: &ExactConfig, robot: &Robot, source: &str) -> Result<Box<dyn Con
                 .map(|k| vector(k, "controller.ki", n, source))
                 .transpose()?,
         },
-        _ => {
-            return Err(ScenarioError::Input(format!(
-                "{source}: controller: give either omega or all of k0, k1, k2, k3 for kind = \"exact\""
-            )))
-        }
+        _ => return Err(ScenarioError::Input(format!(
+            "{source}: controller: give either omega or all of k0, k1, k2, k3 for kind = \"exact\""
+        ))),
     };
     let options = ExactOptions {
         friction: c.friction,
@@ -302,6 +313,7 @@ pub fn exact(c: &ExactConfig, robot: &Robot, source: &str) -> Result<Box<dyn Con
         hold_compensation: c.hold_compensation,
     };
     Ok(Box::new(
-        ExactTracking::new(robot.model.clone(), robot.joints.clone(), gains, options).map_err(component(source))?,
+        ExactTracking::new(robot.model.clone(), robot.joints.clone(), gains, options)
+            .map_err(component(source))?,
     ))
 }

@@ -8,8 +8,8 @@
 mod build;
 mod check;
 mod compare;
-mod controllers;
 mod config;
+mod controllers;
 mod per_joint;
 mod plots;
 mod run;
@@ -17,12 +17,14 @@ mod summary;
 mod trace;
 
 pub use build::{build, mismatched, model_observer, reset, Built};
-pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
-pub use controllers::{AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, ProjectionConfig};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
+pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
 pub use config::{
     ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, InitialState,
     MetricsConfig, Mismatch, ObserverConfig, PlantKind, Scenario, TrajectoryConfig,
+};
+pub use controllers::{
+    AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, ProjectionConfig,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};

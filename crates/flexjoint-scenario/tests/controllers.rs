@@ -31,11 +31,21 @@ fn every_controller_scenario_passes_check_and_tracks() {
         let (s, d) = Scenario::from_file(&path(name), &[]).unwrap();
         let mut b = build(s, &d, name).unwrap();
         let findings = check(&mut b);
-        assert!(!has_errors(&findings), "{name}: {:?}", findings.iter().filter(|f| f.severity == Severity::Error).collect::<Vec<_>>());
+        assert!(
+            !has_errors(&findings),
+            "{name}: {:?}",
+            findings
+                .iter()
+                .filter(|f| f.severity == Severity::Error)
+                .collect::<Vec<_>>()
+        );
         let out = run(&mut b, &mut |_| {}).unwrap();
         assert!(out.error.is_none(), "{name}: {:?}", out.error);
         let rms = &out.metrics.tracking.rms;
-        assert!(rms[0] < q1 && rms[1] < q2 && rms[2] < 2e-3, "{name}: {rms:?}");
+        assert!(
+            rms[0] < q1 && rms[1] < q2 && rms[2] < 2e-3,
+            "{name}: {rms:?}"
+        );
     }
 }
 
@@ -52,14 +62,22 @@ fn the_paper_gains_are_flagged_and_fail() {
     );
     let out = run(&mut b, &mut |_| {}).unwrap();
     // saturated at the torque limits and far from the reference
-    assert!(out.error.is_some() || out.metrics.tracking.rms[0] > 0.3, "{:?}", out.metrics.tracking.rms);
+    assert!(
+        out.error.is_some() || out.metrics.tracking.rms[0] > 0.3,
+        "{:?}",
+        out.metrics.tracking.rms
+    );
 }
 
 #[test]
 fn the_exact_controller_is_insensitive_to_softer_joints() {
     // the softer springs need large torques at the friction reversals to
     // rewind them (docs/controllers.md): compare the laws without the limits
-    let common = ["duration=12", "metrics.after_s=6", "actuators.max_torque=1e6"];
+    let common = [
+        "duration=12",
+        "metrics.after_s=6",
+        "actuators.max_torque=1e6",
+    ];
     let stiff = run_file("exact.toml", &common);
     let mut o = common.to_vec();
     o.push("stiffness_scale=0.1");
