@@ -302,9 +302,10 @@ pub fn exact(
                 .map(|k| vector(k, "controller.ki", n, source))
                 .transpose()?,
         },
-        _ => return Err(ScenarioError::Input(format!(
-            "{source}: controller: give either omega or all of k0, k1, k2, k3 for kind = \"exact\""
-        ))),
+        _ => {
+            let msg = "controller: give either omega or all of k0, k1, k2, k3 for kind = \"exact\"";
+            return Err(ScenarioError::Input(format!("{source}: {msg}")));
+        }
     };
     let options = ExactOptions {
         friction: c.friction,
