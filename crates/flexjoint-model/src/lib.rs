@@ -27,6 +27,7 @@ mod crba;
 mod data;
 mod error;
 mod kinematics;
+pub mod linalg;
 mod model;
 mod regressor;
 mod rnea;

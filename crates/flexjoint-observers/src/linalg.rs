@@ -2,18 +2,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// Solves `A x = b` in place for a symmetric positive-definite `A` by a
-/// Cholesky factorisation `A = L Lᵀ` (Golub & Van Loan, §4.2): `a` is
-/// overwritten by `L` (lower triangle), `b` by `x`. Returns `false` when a
-/// pivot is not positive.
-pub(crate) fn cholesky_solve_in_place(a: &mut DMatrix<f64>, b: &mut DVector<f64>) -> bool {
-    let n = a.nrows();
-    if !cholesky_in_place(a) || b.len() != n {
-        return false;
-    }
-    cholesky_substitute(a, b.as_mut_slice());
-    true
-}
+pub(crate) use flexjoint_model::linalg::{
+    cholesky_in_place, cholesky_solve_in_place, cholesky_substitute,
+};
 
 /// Solves `A x = b` in place for a symmetric positive-definite `A` by a
 /// square-root-free factorisation `A = L D Lᵀ` (Golub & Van Loan, §4.1):
@@ -62,55 +53,6 @@ pub(crate) fn ldlt_solve_in_place(a: &mut DMatrix<f64>, b: &mut DVector<f64>) ->
         x[i] = s;
     }
     true
-}
-
-/// Factorises `a = L Lᵀ` in place (lower triangle); `false` if a pivot is
-/// not positive.
-pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
-    let n = a.nrows();
-    if a.ncols() != n {
-        return false;
-    }
-    let l = a.as_mut_slice();
-    for j in 0..n {
-        let mut d = l[j + j * n];
-        for k in 0..j {
-            d -= l[j + k * n] * l[j + k * n];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        l[j + j * n] = d;
-        for i in (j + 1)..n {
-            let mut s = l[i + j * n];
-            for k in 0..j {
-                s -= l[i + k * n] * l[j + k * n];
-            }
-            l[i + j * n] = s / d;
-        }
-    }
-    true
-}
-
-/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_in_place`].
-pub(crate) fn cholesky_substitute(l: &DMatrix<f64>, x: &mut [f64]) {
-    let n = l.nrows();
-    let l = l.as_slice();
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[i + k * n] * x[k];
-        }
-        x[i] = s / l[i + i * n];
-    }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in (i + 1)..n {
-            s -= l[k + i * n] * x[k];
-        }
-        x[i] = s / l[i + i * n];
-    }
 }
 
 /// `out = alpha · a · b` for square matrices of the same size, by plain
