@@ -104,6 +104,16 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> Option<f64> {
     if let Some(e) = eigenvalues(m) {
         return Some(e.iter().map(|z| z.norm()).fold(0.0, f64::max));
     }
+    spectral_radius_by_powers(m)
+}
+
+/// `ρ(E) = lim ‖E^k‖^{1/k}` (Gelfand) with `k = 2¹⁶` by repeated squaring
+/// with rescaling: the fallback when the Schur iteration does not converge
+/// (it can stall on exactly repeated eigenvalues, such as one pole per
+/// joint). The factor `cond^{1/k}` of a non-normal matrix is below 1.0003
+/// for condition numbers up to 10⁸. `None` for a non-finite matrix.
+#[must_use]
+pub fn spectral_radius_by_powers(m: &DMatrix<f64>) -> Option<f64> {
     if m.iter().any(|v| !v.is_finite()) {
         return None;
     }

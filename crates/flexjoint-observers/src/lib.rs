@@ -31,7 +31,9 @@ mod state;
 pub use difference::FiniteDifference;
 pub use ekf::{Ekf, EkfNoise};
 pub use flex::{FlexModel, Layout};
-pub use gains::{eigenvalues, hurwitz, polynomial_roots, spectral_radius};
+pub use gains::{
+    eigenvalues, hurwitz, polynomial_roots, spectral_radius, spectral_radius_by_powers,
+};
 pub use high_gain::{chain_spectral_radius, HighGain, HighGainGains};
 pub use luenberger::{Luenberger, LuenbergerPoles};
 pub use state::{error_map, StateObserver};

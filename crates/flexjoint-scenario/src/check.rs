@@ -773,35 +773,6 @@ fn spectral_radius(a: &DMatrix<f64>) -> Option<f64> {
     eigenvalues(a).map(|v| v.iter().map(|z| z.norm()).fold(0.0, f64::max))
 }
 
-/// `ρ(E) = lim ‖E^k‖^{1/k}` (Gelfand) with `k = 2¹⁶` by repeated squaring
-/// with rescaling: the fallback when the Schur iteration does not converge
-/// (it can stall on exactly repeated eigenvalues, such as one pole per
-/// joint). The factor `cond^{1/k}` of a non-normal matrix is below 1.0003
-/// for condition numbers up to 10⁸.
-fn spectral_radius_by_powers(e: &DMatrix<f64>) -> Option<f64> {
-    if e.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let mut a = e.clone();
-    let mut log = 0.0_f64;
-    let squarings = 16;
-    for _ in 0..squarings {
-        let nrm = a.norm();
-        if nrm == 0.0 {
-            return Some(0.0);
-        }
-        a /= nrm;
-        log += nrm.ln();
-        a = &a * &a;
-        log *= 2.0;
-    }
-    let nrm = a.norm();
-    if nrm == 0.0 {
-        return Some(0.0);
-    }
-    Some(((log + nrm.ln()) / f64::from(1u32 << squarings)).exp())
-}
-
 /// Zero-order-hold discretisation: `exp([[A, B], [0, 0]] T) = [[Φ, Γ], [0, I]]`,
 /// so `Φ = e^{A T}` and `Γ = ∫₀ᵀ e^{A s} ds B`.
 fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, t: f64) -> (DMatrix<f64>, DMatrix<f64>) {
@@ -1687,7 +1658,9 @@ fn error_map_findings(
             }
         }
         let em = error_map(o.as_ref(), &y, &tau, t);
-        let Some(rho) = spectral_radius(&em).or_else(|| spectral_radius_by_powers(&em)) else {
+        let Some(rho) =
+            spectral_radius(&em).or_else(|| flexjoint_observers::spectral_radius_by_powers(&em))
+        else {
             out.push(Finding::error(
                 Finding::OBSERVER,
                 format!("kind = {kind}: the error map is not finite"),
