@@ -1,0 +1,284 @@
+//! The surgical environment: a port (trocar) at the incision and a tissue
+//! surface, both fixed, both in contact with the instrument through a
+//! compliant (penalty) law.
+
+use serde::{Deserialize, Serialize};
+
+use rapier3d_f64::math::{Pose, Rotation, Vector};
+use rapier3d_f64::prelude::SharedShape;
+
+use crate::convert;
+
+/// A port (trocar) at the incision: a ring whose hole the instrument shaft
+/// passes through. Modelled as `segments` boxes around the axis, so the
+/// hole is a regular polygon whose flats are `inner_radius` from the axis.
+///
+/// Coordinates are in the robot's root (world) frame, m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PortConfig {
+    /// Centre of the ring (the incision; the RCM point for a well-placed
+    /// port), m.
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Direction of the ring's axis (need not be unit length).
+    pub axis: [f64; 3],
+    /// Displacement of the ring from `position`, m: a misplaced port.
+    #[serde(default)]
+    pub misalignment: [f64; 3],
+    /// Radius of the hole, m.
+    pub inner_radius: f64,
+    /// Radial width of the ring wall, m (default 5 mm).
+    #[serde(default = "default_wall")]
+    pub wall: f64,
+    /// Axial length of the ring, m.
+    pub thickness: f64,
+    /// Number of boxes approximating the ring (default 32).
+    #[serde(default = "default_segments")]
+    pub segments: usize,
+    /// Contact stiffness k of the wall, N/m.
+    #[serde(default = "default_port_stiffness")]
+    pub stiffness: f64,
+    /// Contact damping c of the wall, N·s/m.
+    #[serde(default = "default_port_damping")]
+    pub damping: f64,
+}
+
+/// Tissue: a fixed box whose face at `surface` with outward normal `normal`
+/// the instrument presses on, with a Kelvin–Voigt penalty law.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TissueConfig {
+    /// A point of the tissue surface (the centre of the contact face), m.
+    pub surface: [f64; 3],
+    /// Outward normal of the surface, pointing out of the tissue (towards
+    /// the port); need not be unit length.
+    pub normal: [f64; 3],
+    /// Half width of the face across the normal, m (default 5 cm).
+    #[serde(default = "default_half_width")]
+    pub half_width: f64,
+    /// Depth of the tissue box along the normal, m (default 5 cm).
+    #[serde(default = "default_depth")]
+    pub depth: f64,
+    /// Contact stiffness k, N/m.
+    pub stiffness: f64,
+    /// Contact damping c, N·s/m.
+    pub damping: f64,
+}
+
+/// The `[environment]` of a scenario: optional port and tissue.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentConfig {
+    /// The port at the incision.
+    pub port: Option<PortConfig>,
+    /// The tissue.
+    pub tissue: Option<TissueConfig>,
+}
+
+fn default_wall() -> f64 {
+    5e-3
+}
+fn default_segments() -> usize {
+    32
+}
+fn default_port_stiffness() -> f64 {
+    2.0e3
+}
+fn default_port_damping() -> f64 {
+    5.0
+}
+fn default_half_width() -> f64 {
+    0.05
+}
+fn default_depth() -> f64 {
+    0.05
+}
+
+/// Checks one value; the error names the key (under `environment.`) and
+/// the value.
+fn check(key: &str, v: f64, ok: bool, what: &str) -> Result<(), String> {
+    if ok && v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("environment.{key} = {v}: {what}"))
+    }
+}
+
+fn check_vec(key: &str, v: &[f64; 3], nonzero: bool) -> Result<(), String> {
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("environment.{key} = {v:?}: must be finite"));
+    }
+    if nonzero && v.iter().map(|x| x * x).sum::<f64>() < 1e-24 {
+        return Err(format!("environment.{key} = {v:?}: must not be zero"));
+    }
+    Ok(())
+}
+
+impl EnvironmentConfig {
+    /// Checks every value; the message names the key and value.
+    ///
+    /// # Errors
+    /// A one-line message such as
+    /// `environment.port.inner_radius = -0.001: must be positive`.
+    pub fn validate(&self) -> Result<(), String> {
+        if let Some(p) = &self.port {
+            check_vec("port.position", &p.position, false)?;
+            check_vec("port.axis", &p.axis, true)?;
+            check_vec("port.misalignment", &p.misalignment, false)?;
+            check(
+                "port.inner_radius",
+                p.inner_radius,
+                p.inner_radius > 0.0,
+                "must be positive (m)",
+            )?;
+            check("port.wall", p.wall, p.wall > 0.0, "must be positive (m)")?;
+            check(
+                "port.thickness",
+                p.thickness,
+                p.thickness > 0.0,
+                "must be positive (m)",
+            )?;
+            #[allow(clippy::cast_precision_loss)]
+            let s = p.segments as f64;
+            check(
+                "port.segments",
+                s,
+                (6..=512).contains(&p.segments),
+                "must be between 6 and 512",
+            )?;
+            check(
+                "port.stiffness",
+                p.stiffness,
+                p.stiffness > 0.0,
+                "must be positive (N/m)",
+            )?;
+            check(
+                "port.damping",
+                p.damping,
+                p.damping >= 0.0,
+                "must be >= 0 (N·s/m)",
+            )?;
+        }
+        if let Some(t) = &self.tissue {
+            check_vec("tissue.surface", &t.surface, false)?;
+            check_vec("tissue.normal", &t.normal, true)?;
+            check(
+                "tissue.half_width",
+                t.half_width,
+                t.half_width > 0.0,
+                "must be positive (m)",
+            )?;
+            check(
+                "tissue.depth",
+                t.depth,
+                t.depth > 0.0,
+                "must be positive (m)",
+            )?;
+            check(
+                "tissue.stiffness",
+                t.stiffness,
+                t.stiffness > 0.0,
+                "must be positive (N/m)",
+            )?;
+            check(
+                "tissue.damping",
+                t.damping,
+                t.damping >= 0.0,
+                "must be >= 0 (N·s/m)",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+fn v3(a: &[f64; 3]) -> Vector {
+    Vector::new(a[0], a[1], a[2])
+}
+
+/// A fixed obstacle with its penalty law.
+#[derive(Clone)]
+pub(crate) struct Obstacle {
+    pub pose: Pose,
+    pub shape: SharedShape,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+impl PortConfig {
+    /// The ring as a parry compound in its world pose. Segment `k` is a
+    /// box centred at radius `r_i + w/2`, angle `2πk/n`, with half extents
+    /// `(w/2, (r_i + w) tan(π/n), h/2)` in the ring frame (z = axis), so the
+    /// boxes overlap at the outer corners and their inner faces lie at `r_i`.
+    pub(crate) fn obstacle(&self) -> Obstacle {
+        let n = self.segments;
+        #[allow(clippy::cast_precision_loss)]
+        let step = std::f64::consts::TAU / n as f64;
+        let w = self.wall;
+        let rc = self.inner_radius + 0.5 * w;
+        let half_len = (self.inner_radius + w) * (0.5 * step).tan();
+        let parts = (0..n)
+            .map(|k| {
+                #[allow(clippy::cast_precision_loss)]
+                let phi = step * k as f64;
+                let local = Pose::from_parts(
+                    Vector::new(rc * phi.cos(), rc * phi.sin(), 0.0),
+                    Rotation::from_rotation_z(phi),
+                );
+                (
+                    local,
+                    SharedShape::cuboid(0.5 * w, half_len, 0.5 * self.thickness),
+                )
+            })
+            .collect();
+        let centre = v3(&self.position) + v3(&self.misalignment);
+        Obstacle {
+            pose: Pose::from_parts(centre, convert::z_onto(v3(&self.axis))),
+            shape: SharedShape::compound(parts),
+            stiffness: self.stiffness,
+            damping: self.damping,
+        }
+    }
+}
+
+impl TissueConfig {
+    /// The tissue box in its world pose: local z along the outward normal,
+    /// the contact face at local `z = +depth/2`.
+    pub(crate) fn obstacle(&self) -> Obstacle {
+        let n = v3(&self.normal).normalize();
+        let centre = v3(&self.surface) - n * (0.5 * self.depth);
+        Obstacle {
+            pose: Pose::from_parts(centre, convert::z_onto(n)),
+            shape: SharedShape::cuboid(self.half_width, self.half_width, 0.5 * self.depth),
+            stiffness: self.stiffness,
+            damping: self.damping,
+        }
+    }
+}
+
+/// What the plant reports about contact at the current state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactReading {
+    /// Normal force the tissue exerts on the instrument, N (0 without
+    /// contact or without tissue).
+    pub tissue_force: f64,
+    /// Penetration of the instrument into the tissue, m (0 without contact).
+    pub tissue_depth: f64,
+    /// Signed distance between the instrument and the port wall, m:
+    /// positive is a gap, negative an overlap; `+∞` when the instrument is
+    /// farther than the query range (the hole radius) or there is no port.
+    pub port_clearance: f64,
+    /// Normal force of the port wall on the instrument, N.
+    pub port_force: f64,
+}
+
+impl Default for ContactReading {
+    fn default() -> Self {
+        Self {
+            tissue_force: 0.0,
+            tissue_depth: 0.0,
+            port_clearance: f64::INFINITY,
+            port_force: 0.0,
+        }
+    }
+}

@@ -1,0 +1,192 @@
+//! Collision shapes of the robot from the URDF `<collision>` elements.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use flexjoint_model::spatial::rpy_matrix;
+use flexjoint_model::Model;
+use nalgebra::{Matrix3, Vector3};
+use rapier3d_f64::math::{Pose, Rotation, Vector};
+use rapier3d_f64::prelude::SharedShape;
+
+use crate::convert;
+use crate::RapierError;
+
+/// One collision shape fixed to a moving body of the model.
+#[derive(Clone)]
+pub struct LinkCollider {
+    /// Index of the model body (generalized coordinate) carrying the shape.
+    pub body: usize,
+    /// URDF link the `<collision>` element belongs to.
+    pub link: String,
+    /// The element's `name` attribute (empty when absent).
+    pub name: String,
+    /// Pose of the shape in the body frame (parry's cylinder axis is y; the
+    /// URDF's is z: the rotation is included here).
+    pub local: Pose,
+    /// The parry shape.
+    pub shape: SharedShape,
+}
+
+impl std::fmt::Debug for LinkCollider {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LinkCollider")
+            .field("body", &self.body)
+            .field("link", &self.link)
+            .field("name", &self.name)
+            .field("local", &self.local)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The URDF file a robot file refers to: the file itself for a `.urdf`,
+/// otherwise the `urdf` key of the robot TOML, relative to it.
+///
+/// # Errors
+/// [`RapierError::Config`] when the file cannot be read or has no `urdf`
+/// key.
+pub fn urdf_path(robot_file: &Path) -> Result<PathBuf, RapierError> {
+    let shown = robot_file.display();
+    if robot_file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
+    {
+        return Ok(robot_file.to_path_buf());
+    }
+    let text = std::fs::read_to_string(robot_file)
+        .map_err(|e| RapierError::Config(format!("{shown}: cannot read file: {e}")))?;
+    if text.trim_start().starts_with('<') {
+        return Ok(robot_file.to_path_buf());
+    }
+    let table: toml::Table = toml::from_str(&text)
+        .map_err(|e| RapierError::Config(format!("{shown}: {}", e.message())))?;
+    let urdf = table
+        .get("urdf")
+        .and_then(toml::Value::as_str)
+        .ok_or_else(|| RapierError::Config(format!("{shown}: urdf: missing")))?;
+    Ok(robot_file.parent().unwrap_or(Path::new("")).join(urdf))
+}
+
+/// Reads the `<collision>` elements of `urdf` (XML text, named `source` in
+/// errors) and attaches each to the moving body of `model` whose link it
+/// belongs to, through any fixed joints. Shapes on links fixed to the root
+/// are skipped (they never move and nothing in the plant collides with
+/// them).
+///
+/// Supported geometry: `box`, `cylinder`, `capsule`, `sphere` (parry
+/// cuboid, cylinder, capsule, ball).
+///
+/// # Errors
+/// [`RapierError::Config`] for malformed XML, a mesh geometry, or a
+/// non-positive or non-finite dimension, naming the link.
+pub fn link_colliders(
+    model: &Model,
+    urdf: &str,
+    source: &str,
+) -> Result<Vec<LinkCollider>, RapierError> {
+    let robot = urdf_rs::read_from_string(urdf)
+        .map_err(|e| RapierError::Config(format!("{source}: malformed URDF: {e}")))?;
+    // parent link and fixed transform of every link hanging on a fixed joint
+    let mut fixed_parent: HashMap<&str, (&str, Matrix3<f64>, Vector3<f64>)> = HashMap::new();
+    for j in &robot.joints {
+        if matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+            let o = &j.origin;
+            fixed_parent.insert(
+                j.child.link.as_str(),
+                (
+                    j.parent.link.as_str(),
+                    rpy_matrix(o.rpy[0], o.rpy[1], o.rpy[2]),
+                    Vector3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+                ),
+            );
+        }
+    }
+    let body_of: HashMap<&str, usize> = model
+        .bodies()
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.link.as_str(), i))
+        .collect();
+    let mut out = Vec::new();
+    for link in &robot.links {
+        if link.collision.is_empty() {
+            continue;
+        }
+        // walk up fixed joints to the moving body (or the root)
+        let (mut name, mut r, mut p) = (link.name.as_str(), Matrix3::identity(), Vector3::zeros());
+        let mut hops = 0;
+        let body = loop {
+            if let Some(&b) = body_of.get(name) {
+                break Some(b);
+            }
+            match fixed_parent.get(name) {
+                Some((parent, rf, pf)) if hops <= robot.links.len() => {
+                    p = rf * p + pf;
+                    r = rf * r;
+                    name = parent;
+                    hops += 1;
+                }
+                _ => break None,
+            }
+        };
+        let Some(body) = body else { continue };
+        for c in &link.collision {
+            let o = &c.origin;
+            let rc = r * rpy_matrix(o.rpy[0], o.rpy[1], o.rpy[2]);
+            let pc = r * Vector3::new(o.xyz[0], o.xyz[1], o.xyz[2]) + p;
+            let bad = |what: &str| {
+                RapierError::Config(format!(
+                    "{source}: link '{}': collision {}: {what}",
+                    link.name,
+                    c.name.as_deref().unwrap_or("")
+                ))
+            };
+            let positive = |v: f64| v.is_finite() && v > 0.0;
+            // parry's round shapes are along y, URDF's along z
+            let y_to_z = Rotation::from_rotation_arc(Vector::Y, Vector::Z);
+            let (shape, extra) = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => {
+                    if !size.iter().all(|v| positive(*v)) {
+                        return Err(bad("box size must be positive"));
+                    }
+                    (
+                        SharedShape::cuboid(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
+                        Rotation::IDENTITY,
+                    )
+                }
+                urdf_rs::Geometry::Cylinder { radius, length } => {
+                    if !(positive(*radius) && positive(*length)) {
+                        return Err(bad("cylinder radius and length must be positive"));
+                    }
+                    (SharedShape::cylinder(length / 2.0, *radius), y_to_z)
+                }
+                urdf_rs::Geometry::Capsule { radius, length } => {
+                    if !(positive(*radius) && positive(*length)) {
+                        return Err(bad("capsule radius and length must be positive"));
+                    }
+                    (SharedShape::capsule_y(length / 2.0, *radius), y_to_z)
+                }
+                urdf_rs::Geometry::Sphere { radius } => {
+                    if !positive(*radius) {
+                        return Err(bad("sphere radius must be positive"));
+                    }
+                    (SharedShape::ball(*radius), Rotation::IDENTITY)
+                }
+                urdf_rs::Geometry::Mesh { filename, .. } => {
+                    return Err(bad(&format!(
+                        "mesh '{filename}' is not supported (use box, cylinder, capsule or sphere)"
+                    )))
+                }
+            };
+            let local = convert::pose(&rc, &pc) * Pose::from_rotation(extra);
+            out.push(LinkCollider {
+                body,
+                link: link.name.clone(),
+                name: c.name.clone().unwrap_or_default(),
+                local,
+                shape,
+            });
+        }
+    }
+    Ok(out)
+}

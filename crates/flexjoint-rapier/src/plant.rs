@@ -1,0 +1,792 @@
+//! The rapier plant.
+
+use std::cell::Cell;
+use std::rc::Rc;
+
+use flexjoint_core::{Error, FlexState, JointParams, Plant, Transmission};
+use flexjoint_model::{JointKind, Robot};
+use nalgebra::{DVector, Vector3};
+use rapier3d_f64::math::{Pose, Vector};
+use rapier3d_f64::parry;
+use rapier3d_f64::prelude::{
+    GenericJointBuilder, JointAxesMask, MassProperties, MultibodyJointHandle, PhysicsWorld,
+    RigidBodyBuilder, RigidBodyHandle,
+};
+
+use crate::convert;
+use crate::environment::{ContactReading, EnvironmentConfig, Obstacle};
+use crate::geometry::LinkCollider;
+use crate::RapierError;
+
+/// Settings of the rapier plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RapierConfig {
+    /// Largest rapier time step, s. A control period `T` is split into
+    /// `⌈T / dt⌉` equal rapier steps.
+    pub dt: f64,
+}
+
+impl Default for RapierConfig {
+    fn default() -> Self {
+        Self { dt: 2.5e-4 }
+    }
+}
+
+/// A shared, read-only view of the plant's latest [`ContactReading`],
+/// updated after every step (for recorders that cannot borrow the plant
+/// while a loop drives it).
+pub type ContactProbe = Rc<Cell<ContactReading>>;
+
+/// Per-joint bookkeeping.
+#[derive(Debug, Clone)]
+struct Joint {
+    kind: JointKind,
+    params: JointParams,
+    /// The child body.
+    body: RigidBodyHandle,
+    /// The parent body (the fixed base for a joint on the root).
+    parent: RigidBodyHandle,
+    handle: MultibodyJointHandle,
+    /// Index of the coordinate in the multibody's generalized vectors.
+    dof: usize,
+    /// Joint axis in the child body frame.
+    axis: Vector,
+}
+
+/// A flexible-joint robot whose links are a rapier3d reduced-coordinate
+/// multibody, with optional port and tissue contact.
+///
+/// # Model
+/// The links are rapier multibody links built from the same
+/// [`Robot`] as the native plant: one dynamic body per moving joint with the
+/// URDF inertial (fixed joints merged), revolute or prismatic multibody
+/// joints at the URDF joint origins and axes, and the robot's gravity.
+/// Rapier integrates the link side `M(q) q̈ + C(q,q̇) q̇ + G(q) = Q` with its
+/// semi-implicit (symplectic) Euler scheme and implicit joint damping;
+/// this plant supplies the generalized force `Q` of every joint `i` at the
+/// start of each rapier step of length `h`:
+///
+/// ```text
+/// elastic:  Q_i = K_i (θ_i/N_i − q_i) − F_i(q̇_i) + d_i + Q_contact,i
+/// rigid:    Q_i = N_i (τ_i + w_i) − F_i(q̇_i) + d_i + Q_contact,i,
+///           with N_i² J_i added to the joint inertia (rapier "armature")
+///           and N_i² B_i to the joint damping
+/// ```
+///
+/// and integrates the motor side of an elastic joint alongside with the
+/// same scheme, the motor damping implicit:
+///
+/// ```text
+/// θ̇⁺ = (θ̇ + h (τ + w − K (θ/N − q)/N) / J) / (1 + h B / J),   θ⁺ = θ + h θ̇⁺
+/// ```
+///
+/// `F` is the link friction of paper eq. (2) ([`flexjoint_core::Stribeck`]),
+/// linearised at the step's start velocity `v₀`: the slope
+/// `max(F'(v₀), 0)` goes into rapier's implicit joint damping and the rest,
+/// `F(v₀) − max(F'(v₀), 0) v₀`, into `Q`, so the stiff friction slope near
+/// rest (`f₁/v_s`) does not limit the step. `d` is a link-side disturbance,
+/// `w` a motor-side one plus the optional motor Coulomb friction
+/// `−f_c tanh(θ̇/v_m)`, as in the native plant.
+///
+/// # Applying joint forces
+/// Rapier's multibodies take forces on bodies, not on joints, so `Q_i` is
+/// applied as an equal and opposite pair at one point: a torque `±Q_i â`
+/// (revolute) or a force `±Q_i â` at the child's centre of mass
+/// (prismatic) on the child and the parent body, `â` the joint axis in the
+/// world. Projected through the multibody Jacobian the pair gives exactly
+/// `Q_i` on joint `i` and nothing on the joints above it.
+///
+/// # Contact
+/// The URDF collision shapes of every link are tested each rapier step with
+/// parry against the environment's port ring and tissue box. Overlap `δ`
+/// along the contact normal `n` gives the Kelvin–Voigt penalty force
+/// `f = max(0, k δ + c δ̇)` (N; `k` in N/m, `c` in N·s/m), applied to the
+/// link at the contact point along `n`. Rapier's own contact solver is not
+/// used: its softness is set by a natural frequency and damping ratio, not
+/// by a stiffness in N/m.
+///
+/// The plant does not enforce URDF joint limits (neither does the native
+/// one). Rapier allocates inside its step, so unlike the native plant this
+/// one allocates on every step.
+pub struct RapierPlant {
+    world: PhysicsWorld,
+    joints: Vec<Joint>,
+    names: Vec<String>,
+    colliders: Vec<LinkCollider>,
+    port: Option<Obstacle>,
+    tissue: Option<Obstacle>,
+    port_range: f64,
+    config: RapierConfig,
+    state: FlexState,
+    t: f64,
+    tau: DVector<f64>,
+    link_disturbance: DVector<f64>,
+    motor_disturbance: DVector<f64>,
+    motor_coulomb: DVector<f64>,
+    motor_smoothing: DVector<f64>,
+    /// Spring torques `K (θ/N − q)` of the current rapier step.
+    springs: DVector<f64>,
+    /// Body forces of the contacts at the current state: (body, force, point).
+    contact_forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    reading: ContactReading,
+    probe: ContactProbe,
+    steps: u64,
+}
+
+impl std::fmt::Debug for RapierPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RapierPlant")
+            .field("joints", &self.names)
+            .field("config", &self.config)
+            .field("t", &self.t)
+            .field("reading", &self.reading)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RapierPlant {
+    /// A plant for `robot` with the collision shapes `colliders` (see
+    /// [`link_colliders`](crate::link_colliders)) and the `environment`, at
+    /// rest at `q = 0`, `θ = 0`.
+    ///
+    /// # Errors
+    /// [`RapierError::Config`] for a non-positive `dt`, invalid joint data
+    /// or environment values, or a body index out of range.
+    pub fn new(
+        robot: &Robot,
+        colliders: Vec<LinkCollider>,
+        environment: &EnvironmentConfig,
+        config: RapierConfig,
+    ) -> Result<Self, RapierError> {
+        if !(config.dt.is_finite() && config.dt > 0.0) {
+            return Err(RapierError::Config(format!(
+                "rapier.dt = {}: must be a positive number of seconds",
+                config.dt
+            )));
+        }
+        environment.validate().map_err(RapierError::Config)?;
+        let model = &robot.model;
+        let n = model.dof();
+        if robot.joints.len() != n {
+            return Err(RapierError::Config(format!(
+                "joint parameters: expected {n} entries, got {}",
+                robot.joints.len()
+            )));
+        }
+        let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
+        for (p, name) in robot.joints.iter().zip(&names) {
+            p.validate(name)
+                .map_err(|e| RapierError::Config(e.to_string()))?;
+        }
+        if let Some(c) = colliders.iter().find(|c| c.body >= n) {
+            return Err(RapierError::Config(format!(
+                "collider on link '{}': body {} out of range",
+                c.link, c.body
+            )));
+        }
+
+        let mut world = PhysicsWorld::new();
+        world.gravity = convert::vec(model.gravity());
+        world.integration_parameters.dt = config.dt;
+        let base = world
+            .bodies
+            .insert(RigidBodyBuilder::fixed().pose(Pose::IDENTITY).build());
+        let mut handles: Vec<RigidBodyHandle> = Vec::with_capacity(n);
+        let mut joints = Vec::with_capacity(n);
+        // world poses of the bodies at q = 0, to place the rapier bodies
+        let mut poses: Vec<Pose> = Vec::with_capacity(n);
+        for (i, b) in model.bodies().iter().enumerate() {
+            let inertia = &b.inertia;
+            let mass = inertia.mass;
+            let com = inertia.com();
+            let i_c = inertia.inertia_com();
+            let placement = convert::pose(&b.placement_rotation, &b.placement_translation);
+            let (parent, parent_pose) = match b.parent {
+                Some(p) => (handles[p], poses[p]),
+                None => (base, Pose::IDENTITY),
+            };
+            let pose = parent_pose * placement;
+            let rb = RigidBodyBuilder::dynamic()
+                .pose(pose)
+                .additional_mass_properties(MassProperties::with_inertia_matrix(
+                    convert::vec(&com),
+                    mass,
+                    convert::mat(&i_c),
+                ))
+                .can_sleep(false)
+                .build();
+            let h = world.bodies.insert(rb);
+            let axis = convert::vec(&b.axis).normalize();
+            // joint frames: x along the axis in both; frame 1 is the joint
+            // placement in the parent, frame 2 the same axis in the child,
+            // so the relative pose at q = 0 is the placement.
+            let align = convert::x_onto(axis);
+            let frame1 = placement * Pose::from_rotation(align);
+            let frame2 = Pose::from_rotation(align);
+            let locked = match b.kind {
+                JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
+                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+            };
+            let data = GenericJointBuilder::new(locked)
+                .local_frame1(frame1)
+                .local_frame2(frame2)
+                .contacts_enabled(false)
+                .build();
+            let handle = world
+                .multibody_joints
+                .insert(parent, h, data, true)
+                .ok_or_else(|| {
+                    RapierError::Config(format!("joint '{}': rapier rejected the joint", b.joint))
+                })?;
+            handles.push(h);
+            poses.push(pose);
+            joints.push(Joint {
+                kind: b.kind,
+                params: robot.joints[i],
+                body: h,
+                parent,
+                handle,
+                dof: 0,
+                axis,
+            });
+        }
+        let port = environment.port.as_ref().map(|p| p.obstacle());
+        let port_range = environment.port.as_ref().map_or(0.0, |p| p.inner_radius);
+        let tissue = environment.tissue.as_ref().map(|t| t.obstacle());
+        let mut plant = Self {
+            world,
+            joints,
+            names,
+            colliders,
+            port,
+            tissue,
+            port_range,
+            config,
+            state: FlexState::zeros(n),
+            t: 0.0,
+            tau: DVector::zeros(n),
+            link_disturbance: DVector::zeros(n),
+            motor_disturbance: DVector::zeros(n),
+            motor_coulomb: DVector::zeros(n),
+            motor_smoothing: DVector::from_element(n, 1.0),
+            springs: DVector::zeros(n),
+            contact_forces: Vec::new(),
+            reading: ContactReading::default(),
+            probe: Rc::new(Cell::new(ContactReading::default())),
+            steps: 0,
+        };
+        plant.prepare_multibody()?;
+        plant
+            .reset(&FlexState::zeros(n))
+            .map_err(|e| RapierError::Config(e.to_string()))?;
+        Ok(plant)
+    }
+
+    /// Resolves the fixed root, zeroes rapier's default joint damping, sets
+    /// the armature of rigid joints and records each joint's coordinate
+    /// index.
+    fn prepare_multibody(&mut self) -> Result<(), RapierError> {
+        let Some(first) = self.joints.first() else {
+            return Ok(());
+        };
+        let first = first.handle;
+        {
+            let (mb, _) = self
+                .world
+                .multibody_joints
+                .get_mut(first)
+                .ok_or_else(|| RapierError::Config("multibody missing".to_owned()))?;
+            mb.forward_kinematics(&self.world.bodies, true);
+            mb.damping_mut().fill(0.0);
+            mb.armature_mut().fill(0.0);
+        }
+        for j in &mut self.joints {
+            let (mb, link) = self
+                .world
+                .multibody_joints
+                .get_mut(j.handle)
+                .ok_or_else(|| RapierError::Config("multibody missing".to_owned()))?;
+            let l = mb
+                .link(link)
+                .ok_or_else(|| RapierError::Config("multibody link missing".to_owned()))?;
+            if l.joint.ndofs() != 1 {
+                return Err(RapierError::Config(format!(
+                    "joint with {} degrees of freedom in the multibody",
+                    l.joint.ndofs()
+                )));
+            }
+            j.dof = l.assembly_id();
+            if !j.params.is_elastic() {
+                let n = j.params.gear_ratio;
+                mb.armature_mut()[j.dof] = n * n * j.params.motor_inertia;
+            }
+        }
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(first)
+            .ok_or_else(|| RapierError::Config("multibody missing".to_owned()))?;
+        if mb.ndofs() != self.joints.len() {
+            return Err(RapierError::Config(format!(
+                "the multibody has {} coordinates, the robot {}",
+                mb.ndofs(),
+                self.joints.len()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Joint names.
+    #[must_use]
+    pub fn joint_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The plant settings.
+    #[must_use]
+    pub fn config(&self) -> &RapierConfig {
+        &self.config
+    }
+
+    /// Rapier steps taken since the last reset.
+    #[must_use]
+    pub fn rapier_steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Contact at the current state.
+    #[must_use]
+    pub fn contact(&self) -> ContactReading {
+        self.reading
+    }
+
+    /// A handle that always shows the latest [`ContactReading`].
+    #[must_use]
+    pub fn probe(&self) -> ContactProbe {
+        Rc::clone(&self.probe)
+    }
+
+    /// The collision shapes of the links.
+    #[must_use]
+    pub fn colliders(&self) -> &[LinkCollider] {
+        &self.colliders
+    }
+
+    /// World pose of the frame of body `i` (the child link of joint `i`):
+    /// rotation matrix and origin, m.
+    #[must_use]
+    pub fn body_pose(&self, i: usize) -> Option<(nalgebra::Matrix3<f64>, Vector3<f64>)> {
+        let j = self.joints.get(i)?;
+        let p = self.world.bodies.get(j.body)?.position();
+        let m = p.rotation;
+        let cols = [m * Vector::X, m * Vector::Y, m * Vector::Z];
+        let r = nalgebra::Matrix3::from_columns(&cols.map(convert::na_vec));
+        Some((r, convert::na_vec(p.translation)))
+    }
+
+    /// Sets a motor-side Coulomb friction `f_c,i tanh(θ̇_i / v_m,i)` (N·m,
+    /// `v_m` in rad/s), as [`NativePlant::set_motor_friction`](https://docs.rs).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrong lengths,
+    /// [`Error::InvalidParameter`] for a negative level or a smoothing
+    /// velocity that is not positive.
+    pub fn set_motor_friction(
+        &mut self,
+        coulomb: &DVector<f64>,
+        smoothing: &DVector<f64>,
+    ) -> Result<(), Error> {
+        let n = self.dof();
+        Error::check_len("motor coulomb friction", n, coulomb.len())?;
+        Error::check_len("motor smoothing velocity", n, smoothing.len())?;
+        for i in 0..n {
+            let joint = &self.names[i];
+            Error::check_non_negative(&format!("joint {joint}: motor coulomb"), coulomb[i])?;
+            Error::check_positive(
+                &format!("joint {joint}: motor smoothing velocity"),
+                smoothing[i],
+            )?;
+        }
+        self.motor_coulomb.copy_from(coulomb);
+        self.motor_smoothing.copy_from(smoothing);
+        Ok(())
+    }
+
+    fn motor_friction(&self, i: usize, thd: f64) -> f64 {
+        let fc = self.motor_coulomb[i];
+        if fc == 0.0 {
+            0.0
+        } else {
+            fc * (thd / self.motor_smoothing[i]).tanh()
+        }
+    }
+
+    /// Reads q, q̇ from the multibody into the state (θ = N q for rigid
+    /// joints).
+    fn read_links(&mut self) {
+        let Some(first) = self.joints.first() else {
+            return;
+        };
+        let Some((mb, _)) = self.world.multibody_joints.get(first.handle) else {
+            return;
+        };
+        let v = mb.generalized_velocity();
+        for (i, j) in self.joints.iter().enumerate() {
+            let link = self
+                .world
+                .multibody_joints
+                .get(j.handle)
+                .and_then(|(m, l)| m.link(l));
+            let Some(link) = link else { continue };
+            let c = link.joint.coords();
+            self.state.q[i] = match j.kind {
+                JointKind::Prismatic => c[0],
+                JointKind::Revolute => c[3],
+            };
+            self.state.qd[i] = v[j.dof];
+            if !j.params.is_elastic() {
+                let n = j.params.gear_ratio;
+                self.state.theta[i] = n * self.state.q[i];
+                self.state.thetad[i] = n * self.state.qd[i];
+            }
+        }
+    }
+
+    /// Contact forces at the current poses and velocities, into
+    /// `contact_forces`, `contact_q` and the reading.
+    fn update_contacts(&mut self) {
+        self.contact_forces.clear();
+        let mut reading = ContactReading::default();
+        if self.port.is_none() && self.tissue.is_none() {
+            self.reading = reading;
+            self.probe.set(reading);
+            return;
+        }
+        for c in &self.colliders {
+            let body = self.joints[c.body].body;
+            let Some(rb) = self.world.bodies.get(body) else {
+                continue;
+            };
+            let pose = *rb.position() * c.local;
+            for (obstacle, is_port) in [(&self.tissue, false), (&self.port, true)] {
+                let Some(o) = obstacle else { continue };
+                let range = if is_port { self.port_range } else { 0.0 };
+                let Ok(Some(hit)) =
+                    parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, range)
+                else {
+                    continue;
+                };
+                if is_port {
+                    reading.port_clearance = reading.port_clearance.min(hit.dist);
+                }
+                if hit.dist >= 0.0 {
+                    continue;
+                }
+                let depth = -hit.dist;
+                let point = 0.5 * (hit.point1 + hit.point2);
+                // normal1 points from the link into the obstacle
+                let rate = rb.velocity_at_point(point).dot(hit.normal1);
+                let f = (o.stiffness * depth + o.damping * rate).max(0.0);
+                if f > 0.0 {
+                    self.contact_forces.push((body, -hit.normal1 * f, point));
+                }
+                if is_port {
+                    reading.port_force += f;
+                } else {
+                    reading.tissue_force += f;
+                    reading.tissue_depth = reading.tissue_depth.max(depth);
+                }
+            }
+        }
+        self.reading = reading;
+        self.probe.set(reading);
+    }
+
+    /// One rapier step of length `h` with the held torque.
+    fn substep(&mut self, h: f64) -> Result<(), Error> {
+        let n = self.dof();
+        // link-side generalized forces and friction linearisation
+        let first = self.joints[0].handle;
+        {
+            let (mb, _) = self
+                .world
+                .multibody_joints
+                .get_mut(first)
+                .ok_or_else(|| Error::Invalid("multibody missing".to_owned()))?;
+            for (i, j) in self.joints.iter().enumerate() {
+                let p = &j.params;
+                let v0 = self.state.qd[i];
+                let slope = p.friction.derivative(v0).max(0.0);
+                let n2 = p.gear_ratio * p.gear_ratio;
+                mb.damping_mut()[j.dof] = slope
+                    + if p.is_elastic() {
+                        0.0
+                    } else {
+                        n2 * p.motor_damping
+                    };
+            }
+        }
+        for b in self.joints.iter().map(|j| j.body) {
+            if let Some(rb) = self.world.bodies.get_mut(b) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+        for i in 0..n {
+            let j = &self.joints[i];
+            let p = &j.params;
+            let (q, qd, th) = (self.state.q[i], self.state.qd[i], self.state.theta[i]);
+            let slope = p.friction.derivative(qd).max(0.0);
+            let friction = p.friction.force(qd) - slope * qd;
+            let mut gen = self.link_disturbance[i] - friction;
+            match p.transmission {
+                Transmission::Elastic { stiffness } => {
+                    let tk = stiffness * (th / p.gear_ratio - q);
+                    self.springs[i] = tk;
+                    gen += tk;
+                }
+                Transmission::Rigid => {
+                    let u = self.tau[i] + self.motor_disturbance[i]
+                        - self.motor_friction(i, p.gear_ratio * qd);
+                    gen += p.gear_ratio * u;
+                }
+            }
+            self.apply_joint_force(i, gen);
+        }
+        for k in 0..self.contact_forces.len() {
+            let (b, f, at) = self.contact_forces[k];
+            if let Some(rb) = self.world.bodies.get_mut(b) {
+                rb.add_force_at_point(f, at, false);
+            }
+        }
+        self.world.integration_parameters.dt = h;
+        self.world.step();
+        self.steps += 1;
+        // motor side, semi-implicit with the spring torque of the step start
+        for i in 0..n {
+            let tk = self.springs[i];
+            let p = self.joints[i].params;
+            if p.is_elastic() {
+                let thd = self.state.thetad[i];
+                let u = self.tau[i] + self.motor_disturbance[i] - self.motor_friction(i, thd);
+                let acc = (u - tk / p.gear_ratio) / p.motor_inertia;
+                let thd_new = (thd + h * acc) / (1.0 + h * p.motor_damping / p.motor_inertia);
+                self.state.thetad[i] = thd_new;
+                self.state.theta[i] += h * thd_new;
+            }
+        }
+        self.read_links();
+        self.update_contacts();
+        self.check_finite()
+    }
+
+    /// Applies the generalized force `g` on joint `i` as an equal and
+    /// opposite pair on its child and parent bodies.
+    fn apply_joint_force(&mut self, i: usize, g: f64) {
+        let j = &self.joints[i];
+        let (Some(child), parent) = (self.world.bodies.get(j.body), j.parent) else {
+            return;
+        };
+        let axis = child.position().rotation * j.axis;
+        let com = child.center_of_mass();
+        let body = j.body;
+        let kind = j.kind;
+        match kind {
+            JointKind::Revolute => {
+                if let Some(rb) = self.world.bodies.get_mut(body) {
+                    rb.add_torque(axis * g, false);
+                }
+                if let Some(rb) = self.world.bodies.get_mut(parent) {
+                    rb.add_torque(-axis * g, false);
+                }
+            }
+            JointKind::Prismatic => {
+                if let Some(rb) = self.world.bodies.get_mut(body) {
+                    rb.add_force(axis * g, false);
+                }
+                if let Some(rb) = self.world.bodies.get_mut(parent) {
+                    rb.add_force_at_point(-axis * g, com, false);
+                }
+            }
+        }
+    }
+
+    fn check_finite(&self) -> Result<(), Error> {
+        let s = &self.state;
+        for (quantity, v) in [
+            ("q", &s.q),
+            ("q_dot", &s.qd),
+            ("theta", &s.theta),
+            ("theta_dot", &s.thetad),
+        ] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(Error::Diverged {
+                    time: self.t,
+                    joint: self.names[i].clone(),
+                    quantity: quantity.to_owned(),
+                    value: v[i],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Moves the multibody to `q`, `q̇` and updates the bodies.
+    fn set_links(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<(), Error> {
+        let Some(first) = self.joints.first().map(|j| j.handle) else {
+            return Ok(());
+        };
+        let n = self.dof();
+        let mut disp = vec![0.0; n];
+        {
+            let (mb, _) = self
+                .world
+                .multibody_joints
+                .get(first)
+                .ok_or_else(|| Error::Invalid("multibody missing".to_owned()))?;
+            for (i, j) in self.joints.iter().enumerate() {
+                let (m, l) = self
+                    .world
+                    .multibody_joints
+                    .get(j.handle)
+                    .ok_or_else(|| Error::Invalid("multibody link missing".to_owned()))?;
+                let c = m
+                    .link(l)
+                    .ok_or_else(|| Error::Invalid("multibody link missing".to_owned()))?
+                    .joint
+                    .coords();
+                let now = match j.kind {
+                    JointKind::Prismatic => c[0],
+                    JointKind::Revolute => c[3],
+                };
+                disp[j.dof] = q[i] - now;
+            }
+            let _ = mb;
+        }
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(first)
+            .ok_or_else(|| Error::Invalid("multibody missing".to_owned()))?;
+        mb.apply_displacements(&disp);
+        {
+            let mut v = mb.generalized_velocity_mut();
+            for (i, j) in self.joints.iter().enumerate() {
+                v[j.dof] = qd[i];
+            }
+        }
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        // body velocities follow from the generalized velocities: J q̇
+        for (k, j) in self.joints.iter().enumerate() {
+            let (m, l) = self
+                .world
+                .multibody_joints
+                .get(j.handle)
+                .ok_or_else(|| Error::Invalid("multibody link missing".to_owned()))?;
+            let jac = m.body_jacobian(l);
+            let v = m.generalized_velocity();
+            let twist = jac * v;
+            let _ = k;
+            if let Some(rb) = self.world.bodies.get_mut(j.body) {
+                rb.set_linvel(Vector::new(twist[0], twist[1], twist[2]), false);
+                rb.set_angvel(Vector::new(twist[3], twist[4], twist[5]), false);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Plant for RapierPlant {
+    fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn state(&self) -> &FlexState {
+        &self.state
+    }
+
+    /// Sets the state (θ = N q, θ̇ = N q̇ enforced for rigid joints) and
+    /// resets the time.
+    fn reset(&mut self, initial: &FlexState) -> Result<(), Error> {
+        let n = self.dof();
+        initial.check_dof(n)?;
+        for (name, v) in [
+            ("q", &initial.q),
+            ("q_dot", &initial.qd),
+            ("theta", &initial.theta),
+            ("theta_dot", &initial.thetad),
+        ] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(Error::Invalid(format!(
+                    "initial {name} of joint {} is {}",
+                    self.names[i], v[i]
+                )));
+            }
+        }
+        self.set_links(&initial.q, &initial.qd)?;
+        self.state.copy_from(initial);
+        for (i, j) in self.joints.iter().enumerate() {
+            if !j.params.is_elastic() {
+                let g = j.params.gear_ratio;
+                self.state.theta[i] = g * initial.q[i];
+                self.state.thetad[i] = g * initial.qd[i];
+            }
+        }
+        self.t = 0.0;
+        self.steps = 0;
+        self.read_links();
+        self.update_contacts();
+        Ok(())
+    }
+
+    /// Sets the link-side torque `d` and the external motor torque `w`,
+    /// held until changed, and reports `w − f_c tanh(θ̇/v_m)` at the
+    /// current state.
+    fn set_disturbance(
+        &mut self,
+        link: &DVector<f64>,
+        motor: &DVector<f64>,
+        applied: &mut DVector<f64>,
+    ) -> Result<(), Error> {
+        let n = self.dof();
+        Error::check_len("link disturbance", n, link.len())?;
+        Error::check_len("motor disturbance", n, motor.len())?;
+        Error::check_len("applied motor disturbance", n, applied.len())?;
+        self.link_disturbance.copy_from(link);
+        self.motor_disturbance.copy_from(motor);
+        for i in 0..n {
+            applied[i] = motor[i] - self.motor_friction(i, self.state.thetad[i]);
+        }
+        Ok(())
+    }
+
+    fn step(&mut self, tau: &DVector<f64>, dt: f64) -> Result<(), Error> {
+        Error::check_len("torque", self.dof(), tau.len())?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "dt".to_owned(),
+                value: dt,
+                reason: "must be a finite positive number".to_owned(),
+            });
+        }
+        if self.joints.is_empty() {
+            self.t += dt;
+            return Ok(());
+        }
+        self.tau.copy_from(tau);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let m = ((dt / self.config.dt) - 1e-9).ceil().max(1.0) as usize;
+        #[allow(clippy::cast_precision_loss)]
+        let h = dt / m as f64;
+        for _ in 0..m {
+            self.substep(h)?;
+        }
+        self.t += dt;
+        Ok(())
+    }
+}
