@@ -70,7 +70,10 @@ fn record_run(built: &mut Built) -> Result<Record, Box<dyn std::error::Error>> {
                 .push(s.disturbance.cloned().unwrap_or_else(|| DVector::zeros(n)));
         };
         let mut cl = ClosedLoop {
-            plant: &mut built.plant,
+            plant: match built.rapier.as_mut() {
+                Some(r) => r,
+                None => &mut built.plant,
+            },
             sensors: &mut built.sensors,
             observer: built
                 .observer

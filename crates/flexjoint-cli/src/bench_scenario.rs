@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use flexjoint_core::{ControlInput, Estimate, Measurement, Plant, ReferenceSample};
+use flexjoint_core::{ControlInput, Estimate, FlexState, Measurement, ReferenceSample};
 use flexjoint_scenario::{build, reset, run, Built, Scenario};
 use flexjoint_sim::IntegratorConfig;
 use nalgebra::DVector;
@@ -40,8 +40,14 @@ pub struct ScenarioBench {
     /// Runs timed for `run_wall_s`.
     pub runs: usize,
     /// Largest |q − q_ref| over the run against the same scenario with
-    /// Dormand–Prince at rtol 1e-11, atol 1e-12 (rad or m).
+    /// the override [`ScenarioBench::reference`] (rad or m).
     pub max_abs_error_vs_reference: f64,
+    /// The `--set` override of the reference run: Dormand–Prince at rtol
+    /// 1e-11, atol 1e-12 for the native plant, an eight times smaller
+    /// `rapier.dt` for the rapier plant.
+    pub reference: String,
+    /// `native` or `rapier`.
+    pub plant: String,
     /// The integrator of the scenario.
     pub integrator: IntegratorConfig,
     /// release or debug.
@@ -91,12 +97,14 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
     let mut tau = DVector::zeros(n);
     let mut tau_prev = DVector::zeros(n);
     let mut exact = Estimate::zeros(n);
+    let mut xs = FlexState::zeros(n);
     let (mut t_plant, mut t_obs, mut t_ctrl) = (Vec::new(), Vec::new(), Vec::new());
     built.sensors.reset();
     for k in 0..periods {
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * dt;
-        built.sensors.measure(t, built.plant.state(), &mut y);
+        xs.copy_from(built.active_plant_ref().state());
+        built.sensors.measure(t, &xs, &mut y);
         let s0 = Instant::now();
         let est: &Estimate = match built.observer.as_mut() {
             Some(o) => {
@@ -108,7 +116,7 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
                 o.estimate()
             }
             None => {
-                exact.set_from_state(built.plant.state());
+                exact.set_from_state(&xs);
                 &exact
             }
         };
@@ -119,10 +127,10 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
             .controller
             .compute(&ControlInput::new(t, dt, &r, est, &y), &mut tau);
         let s3 = Instant::now();
-        built.actuators.apply(&built.plant.state().thetad, &mut tau);
+        built.actuators.apply(&xs.thetad, &mut tau);
         let s4 = Instant::now();
         built
-            .plant
+            .active_plant()
             .step(&tau, dt)
             .map_err(|e| CliError::Runtime(format!("{}: {e}", path.display())))?;
         let s5 = Instant::now();
@@ -152,13 +160,13 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
 
     // accuracy against a converged reference of the same scenario
     let q = link_positions(&mut built)?;
-    let mut reference = load(
-        path,
-        &[
-            "integrator={kind=\"dormand_prince\", rtol=1e-11, atol=1e-12, min_step=1e-12}"
-                .to_owned(),
-        ],
-    )?;
+    let reference_override = match &built.rapier {
+        // rapier: the same plant with an eight times smaller step
+        Some(r) => format!("rapier.dt={:e}", r.config().dt / 8.0),
+        None => "integrator={kind=\"dormand_prince\", rtol=1e-11, atol=1e-12, min_step=1e-12}"
+            .to_owned(),
+    };
+    let mut reference = load(path, std::slice::from_ref(&reference_override))?;
     let q_ref = link_positions(&mut reference)?;
     let err = q
         .iter()
@@ -179,6 +187,8 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
         realtime_factor: built.scenario.duration / run_wall_s,
         runs: runs.max(1),
         max_abs_error_vs_reference: err,
+        reference: reference_override,
+        plant: format!("{:?}", built.scenario.plant).to_lowercase(),
         integrator: built.scenario.integrator,
         build: if cfg!(debug_assertions) {
             "debug"
@@ -192,14 +202,15 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
 #[must_use]
 pub fn render(b: &ScenarioBench) -> String {
     format!(
-        "scenario {}: {} DoF at {} Hz, {} s, {} build\n\
+        "scenario {}: {} plant, {} DoF at {} Hz, {} s, {} build\n\
          plant step (one period)   {:10.1} ns\n\
          observer update           {:10.1} ns\n\
          controller step           {:10.1} ns\n\
          control step (obs + ctrl) {:10.1} ns\n\
          whole run                 {:10.4} s wall (median of {}), {:.0}× real time\n\
-         max |q − q_ref|           {:10.3e} (reference: dormand_prince, rtol 1e-11)\n",
+         max |q − q_ref|           {:10.3e} (reference: {})\n",
         b.scenario,
+        b.plant,
         b.dof,
         b.control_rate_hz,
         b.duration_s,
@@ -211,6 +222,7 @@ pub fn render(b: &ScenarioBench) -> String {
         b.run_wall_s,
         b.runs,
         b.realtime_factor,
-        b.max_abs_error_vs_reference
+        b.max_abs_error_vs_reference,
+        b.reference
     )
 }

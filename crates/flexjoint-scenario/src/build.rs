@@ -13,6 +13,7 @@ use flexjoint_observers::{
     Ekf, EkfNoise, FiniteDifference, HighGain, HighGainGains, Luenberger, LuenbergerPoles,
     StateObserver,
 };
+use flexjoint_rapier::{link_colliders, urdf_path, ContactProbe, RapierConfig, RapierPlant};
 use flexjoint_sim::{
     Actuators, Constant, Disturbance, LoopConfig, NativePlant, Quintic, Sensors, Sinusoid,
 };
@@ -34,8 +35,13 @@ pub struct Built {
     /// The robot as the controller and observer believe it (with the
     /// scenario's mismatch applied).
     pub model_robot: Robot,
-    /// The plant.
+    /// The native plant. Always built: `flexjoint check` linearises it,
+    /// and it is the plant that runs unless the scenario selects rapier.
     pub plant: NativePlant,
+    /// The rapier plant, when the scenario has `plant = "rapier"`; it is
+    /// then the plant that [`run`](crate::run) steps
+    /// ([`Built::active_plant`]).
+    pub rapier: Option<RapierPlant>,
     /// Encoders.
     pub sensors: Sensors,
     /// Observer (`None`: exact state feedback).
@@ -55,6 +61,36 @@ pub struct Built {
     pub disturbance: Disturbance,
     /// Joint names.
     pub joint_names: Vec<String>,
+}
+
+impl Built {
+    /// The plant a run steps: the rapier plant when the scenario selects
+    /// it, else the native plant.
+    pub fn active_plant(&mut self) -> &mut dyn Plant {
+        match self.rapier.as_mut() {
+            Some(r) => r,
+            None => &mut self.plant,
+        }
+    }
+
+    /// Read-only view of [`Built::active_plant`].
+    #[must_use]
+    pub fn active_plant_ref(&self) -> &dyn Plant {
+        match self.rapier.as_ref() {
+            Some(r) => r,
+            None => &self.plant,
+        }
+    }
+
+    /// The latest contact reading of the rapier plant, when the scenario
+    /// has an `[environment]`.
+    #[must_use]
+    pub fn contact_probe(&self) -> Option<ContactProbe> {
+        match (&self.rapier, &self.scenario.environment) {
+            (Some(r), Some(_)) => Some(r.probe()),
+            _ => None,
+        }
+    }
 }
 
 fn input(msg: impl Into<String>) -> ScenarioError {
@@ -116,9 +152,11 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
     let joint_names: Vec<String> = robot.model.joint_names().map(str::to_owned).collect();
     let model_robot = mismatched(&robot, &scenario.mismatch)?;
 
-    let mut plant = match scenario.plant {
-        PlantKind::Native => NativePlant::new(&robot, scenario.integrator)
-            .map_err(|e| input(format!("{source}: {e}")))?,
+    let mut plant = NativePlant::new(&robot, scenario.integrator)
+        .map_err(|e| input(format!("{source}: {e}")))?;
+    let mut rapier = match scenario.plant {
+        PlantKind::Native => None,
+        PlantKind::Rapier => Some(rapier_plant(&scenario, &robot, &robot_path, source)?),
     };
     let dc = &scenario.disturbance;
     let disturbance = Disturbance {
@@ -148,6 +186,11 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
             )?,
         )
         .map_err(|e| input(format!("{source}: disturbance: {e}")))?;
+    if let Some(r) = rapier.as_mut() {
+        let (fc, vm) = plant.motor_friction();
+        r.set_motor_friction(fc, vm)
+            .map_err(|e| input(format!("{source}: disturbance: {e}")))?;
+    }
     let sensors = Sensors::new(&robot.model, scenario.sensors, scenario.seed)
         .map_err(|e| input(format!("{source}: {e}")))?;
 
@@ -275,6 +318,7 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
         robot,
         model_robot,
         plant,
+        rapier,
         sensors,
         observer,
         controller,
@@ -285,6 +329,31 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
         disturbance,
         joint_names,
     })
+}
+
+/// The rapier plant of a scenario: the robot's URDF collision shapes, the
+/// scenario's `[environment]` and `[rapier]` settings.
+fn rapier_plant(
+    scenario: &Scenario,
+    robot: &Robot,
+    robot_path: &Path,
+    source: &str,
+) -> Result<RapierPlant, ScenarioError> {
+    let err = |e: flexjoint_rapier::RapierError| input(format!("{source}: {e}"));
+    let urdf_file = urdf_path(robot_path).map_err(err)?;
+    let urdf = std::fs::read_to_string(&urdf_file)
+        .map_err(|e| input(format!("{}: cannot read file: {e}", urdf_file.display())))?;
+    let colliders =
+        link_colliders(&robot.model, &urdf, &urdf_file.display().to_string()).map_err(err)?;
+    RapierPlant::new(
+        robot,
+        colliders,
+        &scenario.environment.clone().unwrap_or_default(),
+        RapierConfig {
+            dt: scenario.rapier.dt,
+        },
+    )
+    .map_err(err)
 }
 
 /// The model-based observer of an observer configuration, on the
@@ -529,9 +598,10 @@ fn initial_state(
 /// # Errors
 /// [`ScenarioError::Input`] if the plant rejects the state.
 pub fn reset(built: &mut Built) -> Result<(), ScenarioError> {
+    let initial = built.initial.clone();
     built
-        .plant
-        .reset(&built.initial)
+        .active_plant()
+        .reset(&initial)
         .map_err(|e| input(format!("initial state: {e}")))?;
     built.controller.reset();
     Ok(())

@@ -26,6 +26,12 @@ pub struct Scenario {
     /// Which plant simulates the robot.
     #[serde(default)]
     pub plant: PlantKind,
+    /// Settings of the rapier plant (used with `plant = "rapier"`).
+    #[serde(default)]
+    pub rapier: RapierSettings,
+    /// Port and tissue around the instrument (needs `plant = "rapier"`).
+    #[serde(default)]
+    pub environment: Option<flexjoint_rapier::EnvironmentConfig>,
     /// Simulated duration, s.
     pub duration: f64,
     /// Control (and sampling) rate, Hz.
@@ -124,6 +130,31 @@ pub enum PlantKind {
     /// The native flexible-joint plant of paper eq. (1).
     #[default]
     Native,
+    /// The rapier3d multibody plant with port and tissue contact
+    /// (docs/rapier.md).
+    Rapier,
+}
+
+/// The `[rapier]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RapierSettings {
+    /// Largest rapier step, s (default 2.5e-4): each control period is split
+    /// into `⌈T_s / dt⌉` equal steps.
+    #[serde(default = "default_rapier_dt")]
+    pub dt: f64,
+}
+
+fn default_rapier_dt() -> f64 {
+    2.5e-4
+}
+
+impl Default for RapierSettings {
+    fn default() -> Self {
+        Self {
+            dt: default_rapier_dt(),
+        }
+    }
 }
 
 /// Initial state: link positions and velocities; the motors start where
@@ -503,6 +534,22 @@ impl Scenario {
             if !(v.is_finite() && v > -100.0) {
                 return bad(k, v, "must be a finite percentage above -100");
             }
+        }
+        if !(self.rapier.dt.is_finite() && self.rapier.dt > 0.0) {
+            return bad(
+                "rapier.dt",
+                self.rapier.dt,
+                "must be a positive number of seconds",
+            );
+        }
+        if let Some(env) = &self.environment {
+            if self.plant != PlantKind::Rapier {
+                return Err(ScenarioError::Input(format!(
+                    "{source}: environment: needs plant = \"rapier\" (the native plant has no contact)"
+                )));
+            }
+            env.validate()
+                .map_err(|m| ScenarioError::Input(format!("{source}: {m}")))?;
         }
         self.integrator
             .validate()

@@ -21,7 +21,7 @@ pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
 pub use config::{
     ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, InitialState,
-    MetricsConfig, Mismatch, ObserverConfig, PlantKind, Scenario, TrajectoryConfig,
+    MetricsConfig, Mismatch, ObserverConfig, PlantKind, RapierSettings, Scenario, TrajectoryConfig,
 };
 pub use controllers::{
     AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, ProjectionConfig,
@@ -29,8 +29,8 @@ pub use controllers::{
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};
 pub use run::{run, summary, write_outputs, RunOutput};
-pub use summary::{Metrics, ObserverMetrics, Stats};
-pub use trace::{Trace, QUANTITIES};
+pub use summary::{ContactMetrics, Metrics, ObserverMetrics, PortMetrics, Stats};
+pub use trace::{ContactColumns, Trace, QUANTITIES};
 
 /// Errors of scenario handling.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -3,12 +3,13 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use flexjoint_rapier::ContactProbe;
 use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
 use serde_json::json;
 
 use crate::build::{reset, Built};
 use crate::plots::write_plots;
-use crate::summary::Metrics;
+use crate::summary::{ContactMetrics, Metrics};
 use crate::trace::Trace;
 use crate::ScenarioError;
 
@@ -36,6 +37,7 @@ impl RunOutput {
 
 struct WithProgress<'a> {
     trace: &'a mut Trace,
+    probe: Option<ContactProbe>,
     every: usize,
     total: usize,
     progress: &'a mut dyn FnMut(f64),
@@ -44,6 +46,9 @@ struct WithProgress<'a> {
 impl Recorder for WithProgress<'_> {
     fn record(&mut self, s: &Sample<'_>) {
         self.trace.record(s);
+        if let (Some(p), Some(c)) = (&self.probe, self.trace.contact.as_mut()) {
+            c.push(&p.get());
+        }
         if s.k % self.every == 0 {
             #[allow(clippy::cast_precision_loss)]
             (self.progress)(s.k as f64 / self.total as f64);
@@ -66,16 +71,25 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
         built.observer.is_some(),
         total,
     );
+    let probe = built.contact_probe();
+    if probe.is_some() {
+        trace.enable_contact(total);
+    }
     let start = Instant::now();
     let result = {
         let mut rec = WithProgress {
             trace: &mut trace,
+            probe,
             every: (total / 100).max(1),
             total,
             progress,
         };
+        let plant: &mut dyn flexjoint_core::Plant = match built.rapier.as_mut() {
+            Some(r) => r,
+            None => &mut built.plant,
+        };
         let mut cl = ClosedLoop {
-            plant: &mut built.plant,
+            plant,
             sensors: &mut built.sensors,
             observer: built
                 .observer
@@ -89,7 +103,19 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
         cl.run_with_disturbance(&built.loop_config, Some(&built.disturbance), &mut rec)
     };
     let wall_time_s = start.elapsed().as_secs_f64();
-    let metrics = Metrics::compute(&trace, built.scenario.metrics.after_s);
+    let mut metrics = Metrics::compute(&trace, built.scenario.metrics.after_s);
+    if let Some(c) = &trace.contact {
+        let has_port = built
+            .scenario
+            .environment
+            .as_ref()
+            .is_some_and(|e| e.port.is_some());
+        metrics.contact = Some(ContactMetrics::compute(
+            c,
+            built.loop_config.control_period,
+            has_port,
+        ));
+    }
     Ok(RunOutput {
         trace,
         metrics,
@@ -103,6 +129,7 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
 pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_json::Value {
     let simulated = out.simulated_s();
     let stats = built.plant.integrator().stats();
+    let rapier_run = built.rapier.is_some();
     let m = &out.metrics;
     let mut v = json!({
         "scenario": scenario_file,
@@ -129,6 +156,36 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
             "evaluations": stats.evaluations,
         },
     });
+    v["plant"] = json!(built.scenario.plant);
+    if rapier_run {
+        // the native integrator did not run
+        if let Some(o) = v.as_object_mut() {
+            o.remove("integrator");
+        }
+    }
+    if let Some(rp) = &built.rapier {
+        v["rapier"] = json!({
+            "dt": rp.config().dt,
+            "steps": rp.rapier_steps(),
+        });
+    }
+    if let Some(c) = &m.contact {
+        v["contact"] = json!({
+            "max_force_n": c.max_force_n,
+            "time_in_contact_s": c.time_in_contact_s,
+            "max_depth_m": c.max_depth_m,
+        });
+        if let Some(e) = c.estimate_rms_error_n {
+            v["contact"]["estimate_rms_error_n"] = json!(e);
+        }
+        if let Some(p) = &c.port {
+            v["port"] = json!({
+                "min_clearance_m": p.min_clearance_m,
+                "touched": p.touched,
+                "max_force_n": p.max_force_n,
+            });
+        }
+    }
     if let Some(o) = &m.observer {
         v["observer"] = json!({
             "kind": built.scenario.observer,

@@ -64,6 +64,68 @@ pub struct Metrics {
     /// Estimation errors, when an observer runs.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub observer: Option<ObserverMetrics>,
+    /// Contact metrics over the whole run, when the plant has an environment.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact: Option<ContactMetrics>,
+}
+
+/// Contact over the whole run (not only the metrics window).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContactMetrics {
+    /// Largest tissue normal force, N.
+    pub max_force_n: f64,
+    /// Time with a tissue force above zero: samples in contact × period, s.
+    pub time_in_contact_s: f64,
+    /// Largest penetration into the tissue, m.
+    pub max_depth_m: f64,
+    /// RMS of the observer's contact-force estimate minus the plant's
+    /// force over the samples in contact, N (when an extended observer runs
+    /// and the instrument touched the tissue).
+    pub estimate_rms_error_n: Option<f64>,
+    /// The port, when there is one.
+    pub port: Option<PortMetrics>,
+}
+
+/// Port metrics over the whole run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PortMetrics {
+    /// Smallest signed gap between the instrument and the port wall, m
+    /// (negative: the instrument pressed into the wall).
+    pub min_clearance_m: f64,
+    /// True when the gap was ever negative (the port wall was touched).
+    pub touched: bool,
+    /// Largest force of the port wall on the instrument, N.
+    pub max_force_n: f64,
+}
+
+impl ContactMetrics {
+    /// Metrics of the contact columns; `period` is the sample period, s;
+    /// `has_port` says whether the environment has a port.
+    #[must_use]
+    pub fn compute(c: &crate::trace::ContactColumns, period: f64, has_port: bool) -> Self {
+        let max = |v: &[f64]| v.iter().copied().fold(0.0_f64, f64::max);
+        #[allow(clippy::cast_precision_loss)]
+        let in_contact = c.force.iter().filter(|f| **f > 0.0).count() as f64;
+        let port = has_port.then(|| {
+            let min_clearance_m = c
+                .port_clearance
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            PortMetrics {
+                min_clearance_m,
+                touched: min_clearance_m < 0.0,
+                max_force_n: max(&c.port_force),
+            }
+        });
+        Self {
+            max_force_n: max(&c.force),
+            time_in_contact_s: in_contact * period,
+            max_depth_m: max(&c.depth),
+            estimate_rms_error_n: None,
+            port,
+        }
+    }
 }
 
 impl Metrics {
@@ -93,6 +155,7 @@ impl Metrics {
             deflection_rate: stats(trace, first, one("deflection_rate")),
             torque: stats(trace, first, one("tau")),
             observer,
+            contact: None,
         }
     }
 }

@@ -44,6 +44,34 @@ pub struct Trace {
     pub t: Vec<f64>,
     /// `columns[q][j]`: quantity `q` of [`QUANTITIES`] for joint `j`.
     pub columns: Vec<Vec<Vec<f64>>>,
+    /// Contact columns, when the plant has an environment.
+    pub contact: Option<ContactColumns>,
+}
+
+/// Contact quantities per sample (rapier plant with an `[environment]`),
+/// written after the joint columns as `contact_force [N]`,
+/// `contact_depth [m]`, `port_clearance [m]` and `port_force [N]`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ContactColumns {
+    /// Normal force of the tissue on the instrument, N.
+    pub force: Vec<f64>,
+    /// Penetration of the instrument into the tissue, m.
+    pub depth: Vec<f64>,
+    /// Signed gap between the instrument and the port wall, m (`inf` when
+    /// farther than the hole radius, or without a port).
+    pub port_clearance: Vec<f64>,
+    /// Normal force of the port wall on the instrument, N.
+    pub port_force: Vec<f64>,
+}
+
+impl ContactColumns {
+    /// Appends one reading.
+    pub fn push(&mut self, r: &flexjoint_rapier::ContactReading) {
+        self.force.push(r.tissue_force);
+        self.depth.push(r.tissue_depth);
+        self.port_clearance.push(r.port_clearance);
+        self.port_force.push(r.port_force);
+    }
 }
 
 impl Trace {
@@ -69,7 +97,19 @@ impl Trace {
             columns: (0..nq)
                 .map(|_| (0..n).map(|_| Vec::with_capacity(samples)).collect())
                 .collect(),
+            contact: None,
         }
+    }
+
+    /// Adds the contact columns (with room for `samples` rows); they are
+    /// filled by [`ContactColumns::push`], one reading per sample.
+    pub fn enable_contact(&mut self, samples: usize) {
+        self.contact = Some(ContactColumns {
+            force: Vec::with_capacity(samples),
+            depth: Vec::with_capacity(samples),
+            port_clearance: Vec::with_capacity(samples),
+            port_force: Vec::with_capacity(samples),
+        });
     }
 
     /// Joint names.
@@ -124,6 +164,10 @@ impl Trace {
                 header.push_str(&format!(",{name}.{joint} [{}]", self.unit(name, j)));
             }
         }
+        if self.contact.is_some() {
+            header
+                .push_str(",contact_force [N],contact_depth [m],port_clearance [m],port_force [N]");
+        }
         writeln!(w, "{header}")?;
         let mut line = String::new();
         for k in 0..self.t.len() {
@@ -132,6 +176,11 @@ impl Trace {
             for col in &self.columns {
                 for c in col {
                     line.push_str(&format!(",{:e}", c[k]));
+                }
+            }
+            if let Some(c) = &self.contact {
+                for col in [&c.force, &c.depth, &c.port_clearance, &c.port_force] {
+                    line.push_str(&format!(",{:e}", col.get(k).copied().unwrap_or(f64::NAN)));
                 }
             }
             writeln!(w, "{line}")?;
