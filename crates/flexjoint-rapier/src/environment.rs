@@ -2,6 +2,7 @@
 //! surface, both fixed, both in contact with the instrument through a
 //! compliant (penalty) law.
 
+use rapier3d_f64::parry;
 use serde::{Deserialize, Serialize};
 
 use rapier3d_f64::math::{Pose, Rotation, Vector};
@@ -253,6 +254,83 @@ impl TissueConfig {
             stiffness: self.stiffness,
             damping: self.damping,
         }
+    }
+}
+
+/// The ideal port for the clearance measurement: a circular hole of radius
+/// `r_i` through a slab `|z| ≤ h/2` of the port frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PortGeometry {
+    /// World → port frame.
+    inverse: Pose,
+    pub inner_radius: f64,
+    half_thickness: f64,
+}
+
+impl PortGeometry {
+    pub(crate) fn new(p: &PortConfig) -> Self {
+        let o = p.obstacle();
+        Self {
+            inverse: o.pose.inverse(),
+            inner_radius: p.inner_radius,
+            half_thickness: 0.5 * p.thickness,
+        }
+    }
+
+    /// Gap between a round collider (cylinder, capsule or ball at `pose`)
+    /// and the wall of the circular hole, m; `None` when the shape is not
+    /// round, lies across the port (axis more than 84° from the port
+    /// axis) or does not pass through the hole.
+    ///
+    /// The collider's axis segment is clipped to the slab `|z| ≤ h/2`; the
+    /// radial distance `ρ` of its points from the port axis is convex along
+    /// the segment, so its largest value `ρ_max` is at a clipped end. The
+    /// gap is `r_i − ρ_max − r / cos φ` for a cylinder of radius `r` tilted
+    /// by `φ` from the port axis (the half-width of its elliptic section,
+    /// conservative by at most `r (1/cos φ − 1)`) and `r_i − ρ_max − r` for
+    /// a capsule or ball.
+    pub(crate) fn clearance(&self, pose: &Pose, shape: &dyn parry::shape::Shape) -> Option<f64> {
+        let (a, b, r, tilted) = if let Some(c) = shape.as_cylinder() {
+            let h = Vector::new(0.0, c.half_height, 0.0);
+            (*pose * (-h), *pose * h, c.radius, true)
+        } else if let Some(c) = shape.as_capsule() {
+            (*pose * c.segment.a, *pose * c.segment.b, c.radius, false)
+        } else if let Some(c) = shape.as_ball() {
+            (pose.translation, pose.translation, c.radius, false)
+        } else {
+            return None;
+        };
+        let (a, b) = (self.inverse * a, self.inverse * b);
+        let d = b - a;
+        let len = d.length();
+        let cos_phi = if len > 0.0 { (d.z / len).abs() } else { 1.0 };
+        if cos_phi < 0.1 {
+            return None;
+        }
+        let hz = self.half_thickness;
+        // clip the segment to |z| <= hz
+        let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+        if d.z.abs() > 0.0 {
+            let ta = (-hz - a.z) / d.z;
+            let tb = (hz - a.z) / d.z;
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        } else if a.z.abs() > hz {
+            return None;
+        }
+        if t0 > t1 {
+            return None;
+        }
+        let rho = |t: f64| {
+            let p = a + d * t;
+            p.x.hypot(p.y)
+        };
+        let (r0, r1) = (rho(t0), rho(t1));
+        if r0.min(r1) > self.inner_radius {
+            return None;
+        }
+        let section = if tilted { r / cos_phi } else { r };
+        Some(self.inner_radius - r0.max(r1) - section)
     }
 }
 

@@ -14,7 +14,7 @@ use rapier3d_f64::prelude::{
 };
 
 use crate::convert;
-use crate::environment::{ContactReading, EnvironmentConfig, Obstacle};
+use crate::environment::{ContactReading, EnvironmentConfig, Obstacle, PortGeometry};
 use crate::geometry::LinkCollider;
 use crate::RapierError;
 
@@ -115,7 +115,7 @@ pub struct RapierPlant {
     colliders: Vec<LinkCollider>,
     port: Option<Obstacle>,
     tissue: Option<Obstacle>,
-    port_range: f64,
+    port_geometry: Option<PortGeometry>,
     config: RapierConfig,
     state: FlexState,
     t: f64,
@@ -188,6 +188,10 @@ impl RapierPlant {
         let mut world = PhysicsWorld::new();
         world.gravity = convert::vec(model.gravity());
         world.integration_parameters.dt = config.dt;
+        // one solver pass per step: rapier would otherwise split every step
+        // into `num_solver_iterations` substeps with our forces held over all
+        // of them; with one, a rapier step is exactly the documented scheme.
+        world.integration_parameters.num_solver_iterations = 1;
         let base = world
             .bodies
             .insert(RigidBodyBuilder::fixed().pose(Pose::IDENTITY).build());
@@ -251,7 +255,7 @@ impl RapierPlant {
             });
         }
         let port = environment.port.as_ref().map(|p| p.obstacle());
-        let port_range = environment.port.as_ref().map_or(0.0, |p| p.inner_radius);
+        let port_geometry = environment.port.as_ref().map(PortGeometry::new);
         let tissue = environment.tissue.as_ref().map(|t| t.obstacle());
         let mut plant = Self {
             world,
@@ -260,7 +264,7 @@ impl RapierPlant {
             colliders,
             port,
             tissue,
-            port_range,
+            port_geometry,
             config,
             state: FlexState::zeros(n),
             t: 0.0,
@@ -468,17 +472,29 @@ impl RapierPlant {
                 continue;
             };
             let pose = *rb.position() * c.local;
+            if let (Some(o), Some(g)) = (&self.port, &self.port_geometry) {
+                let gap = g
+                    .clearance(&pose, &*c.shape)
+                    .or_else(|| {
+                        // not a round shape through the hole: parry's signed
+                        // distance to the ring, within the hole radius
+                        parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, g.inner_radius)
+                            .ok()
+                            .flatten()
+                            .map(|hit| hit.dist)
+                    })
+                    .unwrap_or(f64::INFINITY);
+                reading.port_clearance = reading.port_clearance.min(gap);
+            }
             for (obstacle, is_port) in [(&self.tissue, false), (&self.port, true)] {
                 let Some(o) = obstacle else { continue };
-                let range = if is_port { self.port_range } else { 0.0 };
+                // prediction 0: only overlapping pairs (the bounding-volume
+                // test culls the rest cheaply)
                 let Ok(Some(hit)) =
-                    parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, range)
+                    parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, 0.0)
                 else {
                     continue;
                 };
-                if is_port {
-                    reading.port_clearance = reading.port_clearance.min(hit.dist);
-                }
                 if hit.dist >= 0.0 {
                     continue;
                 }
