@@ -10,7 +10,8 @@
 //!
 //! # Example
 //! ```no_run
-//! use flexjoint_core::{DVector, Plant};
+//! use flexjoint_core::Plant;
+//! use nalgebra::DVector;
 //! use flexjoint_model::Robot;
 //! use flexjoint_rapier::{link_colliders, urdf_path, EnvironmentConfig, RapierConfig, RapierPlant};
 //!
