@@ -257,6 +257,31 @@ impl TissueConfig {
     }
 }
 
+/// The tissue face as a half-space for the contact query: frame at the
+/// surface point, z along the outward normal.
+#[derive(Clone)]
+pub(crate) struct TissuePlane {
+    pub pose: Pose,
+    pub inverse: Pose,
+    pub half_space: parry::shape::HalfSpace,
+    pub half_width: f64,
+    pub depth: f64,
+}
+
+impl TissuePlane {
+    pub(crate) fn new(t: &TissueConfig) -> Self {
+        let n = v3(&t.normal).normalize();
+        let pose = Pose::from_parts(v3(&t.surface), convert::z_onto(n));
+        Self {
+            pose,
+            inverse: pose.inverse(),
+            half_space: parry::shape::HalfSpace::new(Vector::Z),
+            half_width: t.half_width,
+            depth: t.depth,
+        }
+    }
+}
+
 /// The ideal port for the clearance measurement: a circular hole of radius
 /// `r_i` through a slab `|z| ≤ h/2` of the port frame.
 #[derive(Debug, Clone, Copy)]

@@ -14,7 +14,7 @@ use rapier3d_f64::prelude::{
 };
 
 use crate::convert;
-use crate::environment::{ContactReading, EnvironmentConfig, Obstacle, PortGeometry};
+use crate::environment::{ContactReading, EnvironmentConfig, Obstacle, PortGeometry, TissuePlane};
 use crate::geometry::LinkCollider;
 use crate::RapierError;
 
@@ -116,6 +116,7 @@ pub struct RapierPlant {
     port: Option<Obstacle>,
     tissue: Option<Obstacle>,
     port_geometry: Option<PortGeometry>,
+    tissue_plane: Option<TissuePlane>,
     config: RapierConfig,
     state: FlexState,
     t: f64,
@@ -256,6 +257,7 @@ impl RapierPlant {
         }
         let port = environment.port.as_ref().map(|p| p.obstacle());
         let port_geometry = environment.port.as_ref().map(PortGeometry::new);
+        let tissue_plane = environment.tissue.as_ref().map(TissuePlane::new);
         let tissue = environment.tissue.as_ref().map(|t| t.obstacle());
         let mut plant = Self {
             world,
@@ -265,6 +267,7 @@ impl RapierPlant {
             port,
             tissue,
             port_geometry,
+            tissue_plane,
             config,
             state: FlexState::zeros(n),
             t: 0.0,
@@ -472,46 +475,82 @@ impl RapierPlant {
                 continue;
             };
             let pose = *rb.position() * c.local;
-            if let (Some(o), Some(g)) = (&self.port, &self.port_geometry) {
-                let gap = g
-                    .clearance(&pose, &*c.shape)
-                    .or_else(|| {
-                        // not a round shape through the hole: parry's signed
-                        // distance to the ring, within the hole radius
-                        parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, g.inner_radius)
-                            .ok()
-                            .flatten()
-                            .map(|hit| hit.dist)
-                    })
-                    .unwrap_or(f64::INFINITY);
-                reading.port_clearance = reading.port_clearance.min(gap);
+            // port: the gap to the circular hole when the collider is round
+            // and passes through it; a positive gap to the inscribed circle
+            // means no overlap with the polygonal ring, so parry is asked only
+            // otherwise
+            let mut port_gap = None;
+            if let Some(g) = &self.port_geometry {
+                port_gap = g.clearance(&pose, &*c.shape);
             }
-            for (obstacle, is_port) in [(&self.tissue, false), (&self.port, true)] {
-                let Some(o) = obstacle else { continue };
-                // prediction 0: only overlapping pairs (the bounding-volume
-                // test culls the rest cheaply)
+            if let Some(o) = &self.port {
+                let hit = match port_gap {
+                    Some(gap) if gap > 0.0 => None,
+                    Some(_) => parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, 0.0)
+                        .ok()
+                        .flatten(),
+                    None => {
+                        let range = self.port_geometry.map_or(0.0, |g| g.inner_radius);
+                        let hit =
+                            parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, range)
+                                .ok()
+                                .flatten();
+                        port_gap = hit.map(|h| h.dist);
+                        hit
+                    }
+                };
+                reading.port_clearance = reading
+                    .port_clearance
+                    .min(port_gap.unwrap_or(f64::INFINITY));
+                if let Some(hit) = hit.filter(|h| h.dist < 0.0) {
+                    let f = penalty(
+                        rb,
+                        o,
+                        -hit.dist,
+                        hit.normal1,
+                        0.5 * (hit.point1 + hit.point2),
+                    );
+                    if f > 0.0 {
+                        self.contact_forces.push((
+                            body,
+                            -hit.normal1 * f,
+                            0.5 * (hit.point1 + hit.point2),
+                        ));
+                    }
+                    reading.port_force += f;
+                }
+            }
+            if let (Some(o), Some(t)) = (&self.tissue, &self.tissue_plane) {
+                // the tissue face as a half-space: one support point of the
+                // collider, kept when it lies on the face and within the depth
+                let local = t.inverse * pose;
+                // half-space first: parry 0.31 gets the depth of the
+                // (shape, half-space) order wrong
                 let Ok(Some(hit)) =
-                    parry::query::contact(&pose, &*c.shape, &o.pose, &*o.shape, 0.0)
+                    parry::query::contact(&Pose::IDENTITY, &t.half_space, &local, &*c.shape, 0.0)
                 else {
                     continue;
                 };
-                if hit.dist >= 0.0 {
+                let depth = -hit.dist;
+                // deepest point of the collider, in the tissue frame
+                let p = hit.point2;
+                if depth <= 0.0
+                    || depth > t.depth
+                    || p.x.abs() > t.half_width
+                    || p.y.abs() > t.half_width
+                {
                     continue;
                 }
-                let depth = -hit.dist;
-                let point = 0.5 * (hit.point1 + hit.point2);
-                // normal1 points from the link into the obstacle
-                let rate = rb.velocity_at_point(point).dot(hit.normal1);
-                let f = (o.stiffness * depth + o.damping * rate).max(0.0);
+                // back to the world; normal1 is the tissue's outward normal,
+                // so the link presses along −normal1
+                let normal = t.pose.rotation * (-hit.normal1);
+                let point = t.pose * (0.5 * (hit.point1 + hit.point2));
+                let f = penalty(rb, o, depth, normal, point);
                 if f > 0.0 {
-                    self.contact_forces.push((body, -hit.normal1 * f, point));
+                    self.contact_forces.push((body, -normal * f, point));
                 }
-                if is_port {
-                    reading.port_force += f;
-                } else {
-                    reading.tissue_force += f;
-                    reading.tissue_depth = reading.tissue_depth.max(depth);
-                }
+                reading.tissue_force += f;
+                reading.tissue_depth = reading.tissue_depth.max(depth);
             }
         }
         self.reading = reading;
@@ -711,6 +750,20 @@ impl RapierPlant {
         }
         Ok(())
     }
+}
+
+/// The Kelvin–Voigt penalty force `max(0, k δ + c δ̇)` of obstacle `o` on
+/// the link `rb` at `point`, with the overlap `depth` along `normal` (from
+/// the link into the obstacle), N.
+fn penalty(
+    rb: &rapier3d_f64::prelude::RigidBody,
+    o: &Obstacle,
+    depth: f64,
+    normal: Vector,
+    point: Vector,
+) -> f64 {
+    let rate = rb.velocity_at_point(point).dot(normal);
+    (o.stiffness * depth + o.damping * rate).max(0.0)
 }
 
 impl Plant for RapierPlant {

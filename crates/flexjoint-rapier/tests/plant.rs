@@ -30,8 +30,10 @@ fn moving_state() -> FlexState {
     let mut x = FlexState::zeros(3);
     x.q.copy_from_slice(&[0.3, -0.2, 0.05]);
     x.qd.copy_from_slice(&[0.2, -0.1, 0.01]);
-    x.theta.copy_from_slice(&[360.0 * 0.35, 320.0 * -0.2, 2000.0 * 0.0502]);
-    x.thetad.copy_from_slice(&[360.0 * 0.2, 320.0 * -0.1, 2000.0 * 0.01]);
+    x.theta
+        .copy_from_slice(&[360.0 * 0.35, 320.0 * -0.2, 2000.0 * 0.0502]);
+    x.thetad
+        .copy_from_slice(&[360.0 * 0.2, 320.0 * -0.1, 2000.0 * 0.01]);
     x
 }
 
@@ -99,7 +101,10 @@ fn rigid_joints_and_bad_input() {
     }
     for i in 0..3 {
         let (a, b) = (r.state().q[i], nat.state().q[i]);
-        assert!((a - b).abs() < 2e-3 * (1.0 + b.abs()), "joint {i}: {a} vs {b}");
+        assert!(
+            (a - b).abs() < 2e-3 * (1.0 + b.abs()),
+            "joint {i}: {a} vs {b}"
+        );
         assert_eq!(r.state().theta[i], r.state().q[i]);
     }
     // invalid settings and sizes are errors, not panics
