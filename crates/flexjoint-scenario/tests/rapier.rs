@@ -179,4 +179,10 @@ fn crosscheck_table_for_the_docs() {
         let e = crosscheck(dt, &[]);
         println!("| {dt:e} s | {:.3e} | {:.3e} | {:.3e} |", e[0], e[1], e[2]);
     }
+    // the floor: the native plant's own error (RK4 at 1 ms in the scenario)
+    let e = crosscheck(1.25e-4, &["integrator.step=1e-4"]);
+    println!(
+        "| 1.25e-4 s, native RK4 at 0.1 ms | {:.3e} | {:.3e} | {:.3e} |",
+        e[0], e[1], e[2]
+    );
 }
