@@ -37,6 +37,7 @@ pub use flexjoint_core::{
 };
 pub use flexjoint_model as model;
 pub use flexjoint_observers as observers;
+pub use flexjoint_rapier as rapier;
 pub use flexjoint_scenario as scenario;
 pub use flexjoint_sim as sim;
 pub use nalgebra;

@@ -97,13 +97,28 @@ struct Joint {
 /// `Q_i` on joint `i` and nothing on the joints above it.
 ///
 /// # Contact
-/// The URDF collision shapes of every link are tested each rapier step with
-/// parry against the environment's port ring and tissue box. Overlap `δ`
-/// along the contact normal `n` gives the Kelvin–Voigt penalty force
-/// `f = max(0, k δ + c δ̇)` (N; `k` in N/m, `c` in N·s/m), applied to the
-/// link at the contact point along `n`. Rapier's own contact solver is not
-/// used: its softness is set by a natural frequency and damping ratio, not
-/// by a stiffness in N/m.
+/// The URDF collision shapes of every link are tested with parry at every
+/// rapier step against the environment. Overlap `δ` (m) along the contact
+/// normal `n` gives the Kelvin–Voigt penalty force
+/// `f = max(0, k δ + c δ̇)` (N; `k` in N/m, `c` in N·s/m, `δ̇` the approach
+/// speed of the link's contact point), applied to the link at the contact
+/// point along `−n` and held over the step.
+///
+/// - Tissue: its face is a parry half-space through the surface point; a
+///   contact counts while the collider's deepest point lies on the face
+///   (within `half_width`) and less than `depth` below it, which is what a
+///   box of that size gives for an instrument pressing on its face.
+/// - Port: a ring of boxes around the axis (a parry compound). Its
+///   clearance is measured against the inscribed circular hole: for a
+///   round collider (cylinder, capsule, ball) through the hole, from its
+///   axis segment clipped to the ring's thickness (see
+///   [`ContactReading::port_clearance`]); parry's contact query runs only
+///   when that gap is not positive, or for other shapes.
+///
+/// Rapier's own contact solver is not used: its softness is set by a
+/// natural frequency and damping ratio, not by a stiffness in N/m, and a
+/// rigid contact would fight the remote-centre kinematics at a misplaced
+/// port.
 ///
 /// The plant does not enforce URDF joint limits (neither does the native
 /// one). Rapier allocates inside its step, so unlike the native plant this
@@ -193,6 +208,8 @@ impl RapierPlant {
         // into `num_solver_iterations` substeps with our forces held over all
         // of them; with one, a rapier step is exactly the documented scheme.
         world.integration_parameters.num_solver_iterations = 1;
+        // no rapier colliders, so nothing for continuous collision detection
+        world.integration_parameters.max_ccd_substeps = 0;
         let base = world
             .bodies
             .insert(RigidBodyBuilder::fixed().pose(Pose::IDENTITY).build());
@@ -392,7 +409,8 @@ impl RapierPlant {
     }
 
     /// Sets a motor-side Coulomb friction `f_c,i tanh(θ̇_i / v_m,i)` (N·m,
-    /// `v_m` in rad/s), as [`NativePlant::set_motor_friction`](https://docs.rs).
+    /// `v_m` in rad/s), inside the motor equation, as the native plant's
+    /// `set_motor_friction`.
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for wrong lengths,
