@@ -8,7 +8,7 @@ use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
 use serde_json::json;
 
 use crate::build::{reset, Built};
-use crate::plots::write_plots;
+use crate::plots::{write_figure, write_plots, Panel, Series};
 use crate::summary::{ContactMetrics, Metrics};
 use crate::trace::Trace;
 use crate::ScenarioError;
@@ -229,5 +229,35 @@ pub fn write_outputs(
         write_plots(dir, &out.trace, &built.scenario.name).map_err(ScenarioError::Output)?;
     let mut paths = vec![csv, js];
     paths.extend(plots);
+    if let Some(c) = &out.trace.contact {
+        // the tissue force and the port clearance over time
+        let gap_mm: Vec<f64> = c.port_clearance.iter().map(|g| g * 1e3).collect();
+        let depth_mm: Vec<f64> = c.depth.iter().map(|d| d * 1e3).collect();
+        let t = out.trace.t.as_slice();
+        let panels = [
+            Panel::new(
+                "Tissue contact",
+                "normal force [N]",
+                vec![
+                    Series::solid("tissue", t, &c.force),
+                    Series::dashed("port wall", t, &c.port_force),
+                ],
+            ),
+            Panel::new(
+                "Penetration into the tissue",
+                "depth [mm]",
+                vec![Series::solid("depth", t, &depth_mm)],
+            ),
+            Panel::new(
+                "Gap between the instrument and the port wall",
+                "clearance [mm]",
+                vec![Series::solid("clearance", t, &gap_mm)],
+            ),
+        ];
+        let title = format!("{}: contact", built.scenario.name);
+        paths.extend(
+            write_figure(dir, "contact", &title, &panels, 1).map_err(ScenarioError::Output)?,
+        );
+    }
     Ok(paths)
 }
