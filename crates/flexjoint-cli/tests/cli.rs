@@ -634,3 +634,44 @@ fn check_reports_findings_and_exit_codes() {
     let out = run(&["check", d.join("nope.toml").to_str().unwrap()]);
     assert_input_error(&out, &["nope.toml"]);
 }
+
+#[test]
+fn run_tissue_contact_writes_contact_columns_and_summary() {
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots/rcmm/scenarios/tissue_contact.toml");
+    let o = dir("tissue_contact");
+    let out = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(o.join("trace.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().contains(",contact_force [N],"));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["plant"], "rapier");
+    assert!(summary["contact"]["max_force_n"].as_f64().unwrap() > 2.0);
+    assert!(summary["contact"]["time_in_contact_s"].as_f64().unwrap() > 1.0);
+    assert!(summary["port"]["min_clearance_m"].as_f64().unwrap() > 0.0);
+    assert_eq!(summary["port"]["touched"], false);
+    assert!(o.join("contact.png").exists());
+    // a bad environment value: exit 2, one line naming the key and value
+    let bad = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--set",
+        "environment.tissue.damping=-1.0",
+        "--out",
+        o.to_str().unwrap(),
+    ]);
+    assert_input_error(
+        &bad,
+        &["tissue_contact.toml", "environment.tissue.damping = -1"],
+    );
+}
