@@ -367,9 +367,12 @@ pub struct ContactReading {
     pub tissue_force: f64,
     /// Penetration of the instrument into the tissue, m (0 without contact).
     pub tissue_depth: f64,
-    /// Signed distance between the instrument and the port wall, m:
-    /// positive is a gap, negative an overlap; `+∞` when the instrument is
-    /// farther than the query range (the hole radius) or there is no port.
+    /// Smallest signed gap between a link collider and the port, m:
+    /// positive is a gap, negative an overlap. For a round collider
+    /// (cylinder, capsule, ball) through the hole it is measured against
+    /// the circular hole of radius `inner_radius`; for other shapes it is
+    /// parry's signed distance to the ring, within the hole radius. `+∞`
+    /// when no collider is in range, or without a port.
     pub port_clearance: f64,
     /// Normal force of the port wall on the instrument, N.
     pub port_force: f64,

@@ -710,13 +710,9 @@ impl RapierPlant {
             return Ok(());
         };
         let n = self.dof();
+        // displacement from the current coordinates to the requested ones
         let mut disp = vec![0.0; n];
         {
-            let (mb, _) = self
-                .world
-                .multibody_joints
-                .get(first)
-                .ok_or_else(|| Error::Invalid("multibody missing".to_owned()))?;
             for (i, j) in self.joints.iter().enumerate() {
                 let (m, l) = self
                     .world
@@ -734,7 +730,6 @@ impl RapierPlant {
                 };
                 disp[j.dof] = q[i] - now;
             }
-            let _ = mb;
         }
         let (mb, _) = self
             .world
@@ -751,7 +746,7 @@ impl RapierPlant {
         mb.forward_kinematics(&self.world.bodies, false);
         mb.update_rigid_bodies(&mut self.world.bodies, true);
         // body velocities follow from the generalized velocities: J q̇
-        for (k, j) in self.joints.iter().enumerate() {
+        for j in &self.joints {
             let (m, l) = self
                 .world
                 .multibody_joints
@@ -760,7 +755,6 @@ impl RapierPlant {
             let jac = m.body_jacobian(l);
             let v = m.generalized_velocity();
             let twist = jac * v;
-            let _ = k;
             if let Some(rb) = self.world.bodies.get_mut(j.body) {
                 rb.set_linvel(Vector::new(twist[0], twist[1], twist[2]), false);
                 rb.set_angvel(Vector::new(twist[3], twist[4], twist[5]), false);
