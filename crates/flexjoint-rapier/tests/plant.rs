@@ -253,3 +253,47 @@ fn a_misaligned_port_is_touched_and_pushes_the_shaft() {
         r.port_force
     );
 }
+
+#[test]
+fn disturbances_and_motor_friction_act_as_in_the_native_plant() {
+    let (robot, mut r) = rcmm(&EnvironmentConfig::default(), 2.5e-4);
+    let mut nat = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-4 }).unwrap();
+    let fc = DVector::from_vec(vec![2e-3, 1e-3, 5e-4]);
+    let vm = DVector::from_element(3, 10.0);
+    r.set_motor_friction(&fc, &vm).unwrap();
+    nat.set_motor_friction(&fc, &vm).unwrap();
+    let x = moving_state();
+    r.reset(&x).unwrap();
+    nat.reset(&x).unwrap();
+    // the same native plant without any disturbance, for the size of their effect
+    let mut free = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-4 }).unwrap();
+    free.reset(&x).unwrap();
+    let link = DVector::from_vec(vec![0.5, -0.2, 0.3]);
+    let motor = DVector::from_vec(vec![1e-3, 2e-4, -1e-4]);
+    let (mut a, mut b) = (DVector::zeros(3), DVector::zeros(3));
+    r.set_disturbance(&link, &motor, &mut a).unwrap();
+    nat.set_disturbance(&link, &motor, &mut b).unwrap();
+    // the reported motor-side total w − f_c tanh(θ̇/v_m) is the same
+    assert!((&a - &b).amax() < 1e-15, "{a} vs {b}");
+    let tau = DVector::zeros(3);
+    let mut err = 0.0_f64;
+    let mut moved = 0.0_f64;
+    for _ in 0..500 {
+        r.step(&tau, 1e-3).unwrap();
+        nat.step(&tau, 1e-3).unwrap();
+        free.step(&tau, 1e-3).unwrap();
+        err = err.max((&r.state().q - &nat.state().q).amax());
+        moved = moved.max((&nat.state().q - &free.state().q).amax());
+    }
+    // the disturbances change the motion by about 2 cm (or rad); the plants
+    // agree 500 times better than that (the first-order error of the step)
+    assert!(moved > 1e-2, "{moved}");
+    assert!(err < 2e-3 * moved, "{err} vs {moved}");
+    // wrong lengths are errors
+    assert!(r
+        .set_disturbance(&DVector::zeros(2), &motor, &mut a)
+        .is_err());
+    assert!(r
+        .set_motor_friction(&DVector::from_element(3, -1.0), &vm)
+        .is_err());
+}
