@@ -297,3 +297,50 @@ fn disturbances_and_motor_friction_act_as_in_the_native_plant() {
         .set_motor_friction(&DVector::from_element(3, -1.0), &vm)
         .is_err());
 }
+
+#[test]
+fn unsupported_or_invalid_collision_geometry_is_an_error_naming_the_link() {
+    let with = |geometry: &str| {
+        format!(
+            r#"<robot name="r">
+          <link name="base"/>
+          <link name="arm">
+            <inertial><mass value="1"/>
+              <inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>
+            <collision name="c"><geometry>{geometry}</geometry></collision>
+          </link>
+          <joint name="j" type="continuous">
+            <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+          </joint>
+        </robot>"#
+        )
+    };
+    for (geometry, want) in [
+        (
+            r#"<mesh filename="arm.stl"/>"#,
+            "mesh 'arm.stl' is not supported",
+        ),
+        (r#"<box size="0.1 -0.1 0.1"/>"#, "box size must be positive"),
+        (
+            r#"<cylinder radius="0" length="0.1"/>"#,
+            "cylinder radius and length must be positive",
+        ),
+    ] {
+        let urdf = with(geometry);
+        let model = Model::from_urdf_str(&urdf, "r.urdf").unwrap();
+        let e = link_colliders(&model, &urdf, "r.urdf")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("r.urdf") && e.contains("link 'arm'"), "{e}");
+        assert!(e.contains(want), "{e}");
+    }
+    // a sphere and a capsule are fine
+    for geometry in [
+        r#"<sphere radius="0.02"/>"#,
+        r#"<capsule radius="0.01" length="0.1"/>"#,
+    ] {
+        let urdf = with(geometry);
+        let model = Model::from_urdf_str(&urdf, "r.urdf").unwrap();
+        assert_eq!(link_colliders(&model, &urdf, "r.urdf").unwrap().len(), 1);
+    }
+}
