@@ -478,7 +478,7 @@ impl RapierPlant {
     }
 
     /// Contact forces at the current poses and velocities, into
-    /// `contact_forces`, `contact_q` and the reading.
+    /// `contact_forces` and the reading.
     fn update_contacts(&mut self) {
         self.contact_forces.clear();
         let mut reading = ContactReading::default();
