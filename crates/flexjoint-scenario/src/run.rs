@@ -8,6 +8,7 @@ use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
 use serde_json::json;
 
 use crate::build::{reset, Built};
+use crate::config::ObserverConfig;
 use crate::plots::{write_figure, write_plots, Panel, Series};
 use crate::summary::{ContactMetrics, Metrics};
 use crate::trace::Trace;
@@ -110,11 +111,11 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
             .environment
             .as_ref()
             .is_some_and(|e| e.port.is_some());
-        metrics.contact = Some(ContactMetrics::compute(
-            c,
-            built.loop_config.control_period,
-            has_port,
-        ));
+        let mut cm = ContactMetrics::compute(c, built.loop_config.control_period, has_port);
+        if matches!(built.scenario.observer, ObserverConfig::Ehgo { .. }) {
+            cm = cm.with_estimate(&trace, c, built.scenario.metrics.after_s);
+        }
+        metrics.contact = Some(cm);
     }
     Ok(RunOutput {
         trace,
@@ -177,6 +178,9 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
         });
         if let Some(e) = c.estimate_rms_error_n {
             v["contact"]["estimate_rms_error_n"] = json!(e);
+        }
+        if let Some(e) = c.estimate_rms_error_all_n {
+            v["contact"]["estimate_rms_error_all_n"] = json!(e);
         }
         if let Some(p) = &c.port {
             v["port"] = json!({

@@ -78,10 +78,13 @@ pub struct ContactMetrics {
     pub time_in_contact_s: f64,
     /// Largest penetration into the tissue, m.
     pub max_depth_m: f64,
-    /// RMS of the observer's contact-force estimate minus the plant's
-    /// force over the samples in contact, N (when an extended observer runs
-    /// and the instrument touched the tissue).
+    /// RMS of the extended observer's contact-force estimate minus the
+    /// plant's tissue force over the samples in contact with `t ≥ after_s`,
+    /// N (see [`ContactMetrics::with_estimate`]).
     pub estimate_rms_error_n: Option<f64>,
+    /// The same over every sample in contact (the estimate lags at the
+    /// moment of contact), N.
+    pub estimate_rms_error_all_n: Option<f64>,
     /// The port, when there is one.
     pub port: Option<PortMetrics>,
 }
@@ -123,8 +126,54 @@ impl ContactMetrics {
             time_in_contact_s: in_contact * period,
             max_depth_m: max(&c.depth),
             estimate_rms_error_n: None,
+            estimate_rms_error_all_n: None,
             port,
         }
+    }
+
+    /// Adds the error of the contact-force estimate of an extended observer
+    /// (EHGO). An external force `f` on the instrument enters the link
+    /// equation of the insertion joint as `Q = f (n · â)`; the extended
+    /// observer, which does not model it, lumps its motor-side equivalent
+    /// into its disturbance, `σ̂ → Q / N` at rest. With the tissue normal
+    /// along the instrument (`n · â ≈ −1`) the force estimate is
+    /// `f̂ = −N σ̂` of the insertion joint (the last prismatic joint): it
+    /// estimates the force along the instrument axis and the plant's value
+    /// is the normal force, which differ by the cosine of the angle between
+    /// instrument and normal. RMS of `f̂ − f` over the samples with a tissue
+    /// force, in the window `t ≥ after_s` and over the whole run. Does
+    /// nothing without a prismatic joint or contact.
+    pub fn with_estimate(
+        mut self,
+        trace: &Trace,
+        c: &crate::trace::ContactColumns,
+        after_s: f64,
+    ) -> Self {
+        let Some(j) = (0..trace.joint_names().len())
+            .rev()
+            .find(|&j| trace.is_prismatic(j))
+        else {
+            return self;
+        };
+        let Some(sigma) = trace.column("sigma_hat", j) else {
+            return self;
+        };
+        let n = trace.gear_ratio(j);
+        let rms = |from: f64| {
+            let (mut s2, mut count) = (0.0, 0_usize);
+            for k in 0..trace.len() {
+                if trace.t[k] >= from - 1e-12 && c.force.get(k).copied().unwrap_or(0.0) > 0.0 {
+                    let e = -n * sigma[k] - c.force[k];
+                    s2 += e * e;
+                    count += 1;
+                }
+            }
+            #[allow(clippy::cast_precision_loss)]
+            (count > 0).then(|| (s2 / count as f64).sqrt())
+        };
+        self.estimate_rms_error_n = rms(after_s);
+        self.estimate_rms_error_all_n = rms(f64::NEG_INFINITY);
+        self
     }
 }
 

@@ -118,6 +118,18 @@ impl Trace {
         &self.joint_names
     }
 
+    /// True when joint `j` is prismatic.
+    #[must_use]
+    pub fn is_prismatic(&self, j: usize) -> bool {
+        self.prismatic.get(j).copied().unwrap_or(false)
+    }
+
+    /// Gear ratio `N` of joint `j`.
+    #[must_use]
+    pub fn gear_ratio(&self, j: usize) -> f64 {
+        self.gear.get(j).copied().unwrap_or(1.0)
+    }
+
     /// Number of recorded samples.
     #[must_use]
     pub fn len(&self) -> usize {

@@ -44,6 +44,12 @@ fn tissue_contact_presses_the_tissue_and_keeps_the_shaft_in_the_port() {
         c.max_depth_m
     );
     assert!(c.time_in_contact_s > 1.5 && c.time_in_contact_s < 2.0);
+    // the EHGO's σ̂ of the insertion joint, −N₃ σ̂₃, estimates the force: while
+    // holding it reads low by M̂ α₂ / (ε² K₃) ≈ 1 % (docs/rapier.md), 0.035 N
+    let e = c.estimate_rms_error_n.expect("EHGO estimate");
+    assert!(e > 0.01 && e < 0.05, "estimate error {e}");
+    // with the lag at the moment of contact included it is larger
+    assert!(c.estimate_rms_error_all_n.unwrap() > e);
     // the remote centre of motion keeps the shaft in the port: the gap never
     // closes (2 mm on the axis, less by the tilt of q1, q2)
     let port = c.port.as_ref().expect("port metrics");
@@ -71,6 +77,11 @@ fn tissue_contact_presses_the_tissue_and_keeps_the_shaft_in_the_port() {
     assert!(js["contact"]["time_in_contact_s"].as_f64().unwrap() > 1.5);
     assert!(js["port"]["min_clearance_m"].as_f64().unwrap() > 0.0);
     assert_eq!(js["port"]["touched"], false);
+    assert!(js["contact"]["estimate_rms_error_n"].as_f64().unwrap() > 0.0);
+    // without an extended observer there is no estimate
+    let mut d = load("tissue_contact.toml", &["observer={kind=\"difference\"}"]);
+    let out = run_built(&mut d);
+    assert!(out.metrics.contact.unwrap().estimate_rms_error_n.is_none());
 }
 
 #[test]
