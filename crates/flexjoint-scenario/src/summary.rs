@@ -161,9 +161,9 @@ impl ContactMetrics {
         let n = trace.gear_ratio(j);
         let rms = |from: f64| {
             let (mut s2, mut count) = (0.0, 0_usize);
-            for k in 0..trace.len() {
-                if trace.t[k] >= from - 1e-12 && c.force.get(k).copied().unwrap_or(0.0) > 0.0 {
-                    let e = -n * sigma[k] - c.force[k];
+            for ((&t, &s), &f) in trace.t.iter().zip(sigma).zip(&c.force) {
+                if t >= from - 1e-12 && f > 0.0 {
+                    let e = -n * s - f;
                     s2 += e * e;
                     count += 1;
                 }
