@@ -4,6 +4,9 @@
 //!   and write trace.csv, summary.json and plots;
 //! - `flexjoint check SCENARIO [--set KEY=VALUE]...`: validate and analyse a
 //!   scenario (exit 1 when a finding has severity error);
+//! - `flexjoint identify SCENARIO --out DIR [--set KEY=VALUE]...`: identify
+//!   the base inertial and friction parameters from an optimised excitation
+//!   and write identified.json and an identified robot file;
 //! - `flexjoint inspect FILE --q=LIST [--v=LIST] [--a=LIST] [--json]`: mass
 //!   matrix, Coriolis matrix, gravity vector and inverse dynamics at a state;
 //! - `flexjoint bench --robot FILE [--samples N] [--json]`: time per call of
@@ -20,6 +23,7 @@ mod bench;
 mod bench_scenario;
 mod check;
 mod error;
+mod identify;
 mod inspect;
 mod run;
 mod table;
@@ -52,6 +56,8 @@ enum Command {
     Run(run::RunArgs),
     /// Validate and analyse a scenario: stability, time scales, integrator, limits (exit 1 on errors).
     Check(check::CheckArgs),
+    /// Identify inertial and friction parameters: DIR/identified.json, DIR/identified-model.toml.
+    Identify(identify::IdentifyArgs),
     /// Print M(q), C(q, v), G(q) and the inverse dynamics M a + C v + G at one state.
     Inspect(inspect::InspectArgs),
     /// Time rnea, crba, coriolis_matrix and regressor at random states (median ns per call).
@@ -72,6 +78,7 @@ fn main() -> ExitCode {
                 Ok(o.text)
             }
         }),
+        Command::Identify(a) => identify::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Bench(a) => bench::run(a),
     };

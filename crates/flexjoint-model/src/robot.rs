@@ -26,7 +26,17 @@ use crate::{Model, ModelError};
 /// motor_inertia = 1.42e-5         # J, kg·m²
 /// motor_damping = 3.72e-5         # B, N·m·s/rad (default 0)
 /// friction = { coulomb = 13.04, stiction = 1.05, viscous = 12.79, stribeck = 24.6 }
+///
+/// [links.link1]                   # optional: replaces a moving body's inertial
+/// mass = 5.92                     # kg
+/// com = [0.0, 0.30, 0.16]         # centre of mass in the link frame, m
+/// inertia = [0.107, 0.0, 0.0, 0.0507, 0.0473, 0.0612]  # ixx ixy ixz iyy iyz izz about the com, kg·m²
 /// ```
+///
+/// A `[links.<name>]` table names a link that moves with a joint (the
+/// child link of a moving joint) and gives the inertial of the whole body,
+/// links fixed to it included, in that link's frame; identified models
+/// (`flexjoint identify`) are written this way.
 ///
 /// or from a bare URDF, in which case every joint is rigid and directly
 /// driven ([`JointParams::direct_drive`]). A URDF joint without a
@@ -58,6 +68,16 @@ struct RobotToml {
     gravity: Option<[f64; 3]>,
     #[serde(default)]
     joints: BTreeMap<String, JointToml>,
+    #[serde(default)]
+    links: BTreeMap<String, LinkToml>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinkToml {
+    mass: f64,
+    com: [f64; 3],
+    inertia: [f64; 6],
 }
 
 #[derive(Debug, Deserialize)]
@@ -154,6 +174,9 @@ impl Robot {
             }
             model.set_gravity(Vector3::new(g[0], g[1], g[2]));
         }
+        if !file.links.is_empty() {
+            model = override_inertials(model, &file.links, &shown)?;
+        }
         let mut joints = vec![JointParams::direct_drive(); model.dof()];
         for (name, j) in &file.joints {
             let el = format!("joints.{name}");
@@ -212,4 +235,40 @@ impl Robot {
             source: path.to_path_buf(),
         })
     }
+}
+
+/// Replaces the inertials of the bodies named in `links` (mass, centre of
+/// mass, inertia about the centre of mass in link axes).
+fn override_inertials(
+    model: Model,
+    links: &BTreeMap<String, LinkToml>,
+    shown: &str,
+) -> Result<Model, ModelError> {
+    let mut pi = model.inertial_parameters();
+    for (name, l) in links {
+        let el = format!("links.{name}");
+        let Some(i) = model.bodies().iter().position(|b| &b.link == name) else {
+            let known: Vec<&str> = model.bodies().iter().map(|b| b.link.as_str()).collect();
+            return Err(ModelError::invalid(
+                shown,
+                el,
+                format!(
+                    "no moving link '{name}' (links moved by a joint: {})",
+                    known.join(", ")
+                ),
+            ));
+        };
+        let values = std::iter::once(l.mass).chain(l.com).chain(l.inertia);
+        if let Some(x) = values.clone().find(|x| !x.is_finite()) {
+            return Err(ModelError::invalid(shown, el, format!("{x} is not finite")));
+        }
+        let [ixx, ixy, ixz, iyy, iyz, izz] = l.inertia;
+        let i_c = nalgebra::Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz);
+        crate::check_inertia(l.mass, &i_c).map_err(|e| ModelError::invalid(shown, &el, e))?;
+        let c = Vector3::from(l.com);
+        let body = crate::spatial::RigidInertia::from_com(l.mass, &c, &i_c);
+        pi.rows_mut(10 * i, 10)
+            .copy_from_slice(&body.to_parameters());
+    }
+    model.with_inertial_parameters(&pi)
 }

@@ -14,9 +14,9 @@ use flexjoint_observers::{
     StateObserver,
 };
 use flexjoint_sim::{
-    Actuators, Constant, Disturbance, LoopConfig, NativePlant, Quintic, Sensors, Sinusoid,
+    Actuators, Constant, Disturbance, Fourier, LoopConfig, NativePlant, Quintic, Sensors, Sinusoid,
 };
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use crate::config::{
     ControllerConfig, EstimateOffset, Mismatch, ObserverConfig, PlantKind, Scenario,
@@ -98,6 +98,59 @@ pub fn mismatched(robot: &Robot, m: &Mismatch) -> Result<Robot, ScenarioError> {
     Ok(r)
 }
 
+/// A `dof × L` coefficient matrix from one list per joint, all of the same
+/// length `L ≥ 1` and finite.
+fn coefficients(
+    rows: &[Vec<f64>],
+    key: &str,
+    n: usize,
+    source: &str,
+) -> Result<DMatrix<f64>, ScenarioError> {
+    if rows.len() != n {
+        return Err(input(format!(
+            "{source}: {key}: {} lists given, the robot has {n} joints",
+            rows.len()
+        )));
+    }
+    let l = rows.first().map_or(0, Vec::len);
+    if l == 0 || rows.iter().any(|r| r.len() != l) {
+        return Err(input(format!(
+            "{source}: {key}: every joint needs the same number (at least 1) of coefficients"
+        )));
+    }
+    if let Some(x) = rows.iter().flatten().find(|x| !x.is_finite()) {
+        return Err(input(format!("{source}: {key}: {x} is not finite")));
+    }
+    Ok(DMatrix::from_fn(n, l, |i, k| rows[i][k]))
+}
+
+/// The controller's model read from a model file (`model = "…"`): it must
+/// have the plant robot's joints, in the same order and of the same kinds.
+fn model_file(
+    path: &Path,
+    robot: &Robot,
+    stiffness_scale: f64,
+    source: &str,
+) -> Result<Robot, ScenarioError> {
+    let mut m = Robot::from_file(path).map_err(|e| input(format!("{source}: model: {e}")))?;
+    let names = |r: &Robot| -> Vec<String> { r.model.joint_names().map(str::to_owned).collect() };
+    let kinds = |r: &Robot| -> Vec<_> { r.model.bodies().iter().map(|b| b.kind).collect() };
+    if names(&m) != names(robot) || kinds(&m) != kinds(robot) {
+        return Err(input(format!(
+            "{source}: model: {} has joints [{}], the robot has [{}]",
+            path.display(),
+            names(&m).join(", "),
+            names(robot).join(", ")
+        )));
+    }
+    for j in &mut m.joints {
+        if let Transmission::Elastic { stiffness } = &mut j.transmission {
+            *stiffness *= stiffness_scale;
+        }
+    }
+    Ok(m)
+}
+
 /// Builds every component of `scenario`; `dir` is the scenario file's
 /// directory and `source` its name for messages.
 ///
@@ -114,7 +167,10 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
     }
     let n = robot.model.dof();
     let joint_names: Vec<String> = robot.model.joint_names().map(str::to_owned).collect();
-    let model_robot = mismatched(&robot, &scenario.mismatch)?;
+    let model_robot = match &scenario.model {
+        None => mismatched(&robot, &scenario.mismatch)?,
+        Some(file) => model_file(&dir.join(file), &robot, scenario.stiffness_scale, source)?,
+    };
 
     let mut plant = match scenario.plant {
         PlantKind::Native => NativePlant::new(&robot, scenario.integrator)
@@ -176,6 +232,17 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
         }),
         TrajectoryConfig::Constant { position } => Box::new(Constant {
             position: expand(position, "trajectory.position", n, source)?,
+        }),
+        TrajectoryConfig::Fourier {
+            base_frequency_hz,
+            offset,
+            a,
+            b,
+        } => Box::new(Fourier {
+            offset: expand(offset, "trajectory.offset", n, source)?,
+            omega: 2.0 * PI * base_frequency_hz,
+            a: coefficients(a, "trajectory.a", n, source)?,
+            b: coefficients(b, "trajectory.b", n, source)?,
         }),
     };
 

@@ -18,6 +18,13 @@ pub struct Scenario {
     pub name: String,
     /// Robot file (robot TOML or URDF), relative to the scenario file.
     pub robot: PathBuf,
+    /// Model file (robot TOML or URDF, relative to the scenario file) the
+    /// controller and observer use instead of the robot with `[mismatch]`
+    /// applied, e.g. the `identified-model.toml` that `flexjoint identify`
+    /// writes. It must describe the same joints; `stiffness_scale` applies
+    /// to it too, `[mismatch]` does not.
+    #[serde(default)]
+    pub model: Option<PathBuf>,
     /// Multiplies the stiffness of every elastic joint, in the plant and in
     /// the controller's and observer's model alike (default 1; 0.1 gives
     /// joints ten times softer).
@@ -65,6 +72,168 @@ pub struct Scenario {
     /// External disturbances and motor-side friction applied by the plant.
     #[serde(default)]
     pub disturbance: DisturbanceConfig,
+    /// Settings of `flexjoint identify` (ignored by `flexjoint run`).
+    #[serde(default)]
+    pub identification: Option<IdentificationConfig>,
+}
+
+/// How `flexjoint identify` excites the robot, treats the data and fits
+/// the parameters (defaults in brackets). The excitation is a finite
+/// Fourier series ([`TrajectoryConfig::Fourier`]) whose coefficients are
+/// chosen to minimise the condition number of the stacked regressor; the
+/// scenario's own `[trajectory]` is the validation trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentificationConfig {
+    /// Harmonics per joint `L` \[5\].
+    #[serde(default = "default_harmonics")]
+    pub harmonics: usize,
+    /// Base frequency `ω_f / 2π` of the excitation, Hz \[0.1\].
+    #[serde(default = "default_base_frequency")]
+    pub base_frequency_hz: f64,
+    /// Excitation periods simulated; the first is discarded as transient \[3\].
+    #[serde(default = "default_periods")]
+    pub periods: usize,
+    /// Centre of the excitation per joint (default: the middle of the URDF
+    /// position limits, 0 for unlimited joints).
+    #[serde(default)]
+    pub centre: Option<PerJoint>,
+    /// Half-range of the excitation per joint, rad or m (default: 0.8 of
+    /// the half-range of the URDF limits; 1 rad for unlimited joints).
+    #[serde(default)]
+    pub amplitude: Option<PerJoint>,
+    /// Velocity bound of the excitation per joint (default: 0.8 of the URDF
+    /// velocity limit; 2 rad/s or 0.2 m/s when absent).
+    #[serde(default)]
+    pub max_velocity: Option<PerJoint>,
+    /// Joints to hold still at their centre (for tests of unidentifiable
+    /// excitation) \[none\].
+    #[serde(default)]
+    pub hold: Vec<String>,
+    /// Iterations of the coefficient search \[3000\].
+    #[serde(default = "default_design_iterations")]
+    pub design_iterations: usize,
+    /// Seed of the coefficient search \[1\].
+    #[serde(default = "default_design_seed")]
+    pub design_seed: u64,
+    /// Cut-off of the zero-phase low-pass filter applied to the positions
+    /// before differentiation and to the regressor columns and torques
+    /// before decimation, Hz; below the Nyquist frequency after decimation
+    /// \[30\].
+    #[serde(default = "default_cutoff")]
+    pub cutoff_hz: f64,
+    /// Keep every `decimation`-th filtered sample in the regression \[10\].
+    #[serde(default = "default_decimation")]
+    pub decimation: usize,
+    /// Least squares `"ols"` or weighted `"wls"` (per-joint weights from
+    /// the residual variance of a first OLS fit) \["wls"\].
+    #[serde(default)]
+    pub method: FitMethod,
+    /// Fit the Stribeck (stiction) term `f_i2 e^(−f_i4 |q̇|)`; without it
+    /// the friction model is Coulomb + viscous \[true\].
+    #[serde(default = "yes")]
+    pub stribeck: bool,
+    /// Measured excitation data (a trace.csv: columns t, q, theta, tau per
+    /// joint) instead of simulating the excitation.
+    #[serde(default)]
+    pub data: Option<PathBuf>,
+    /// Measured validation data (same format) instead of simulating the
+    /// scenario's trajectory.
+    #[serde(default)]
+    pub validation_data: Option<PathBuf>,
+}
+
+/// Least-squares variants of the identification.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitMethod {
+    /// Ordinary least squares.
+    Ols,
+    /// Weighted least squares, weights `1/σ_i²` per joint (Gautier 1997).
+    #[default]
+    Wls,
+}
+
+fn default_harmonics() -> usize {
+    5
+}
+fn default_base_frequency() -> f64 {
+    0.1
+}
+fn default_periods() -> usize {
+    3
+}
+fn default_design_iterations() -> usize {
+    3000
+}
+fn default_design_seed() -> u64 {
+    1
+}
+fn default_cutoff() -> f64 {
+    30.0
+}
+fn default_decimation() -> usize {
+    10
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for IdentificationConfig {
+    fn default() -> Self {
+        Self {
+            harmonics: default_harmonics(),
+            base_frequency_hz: default_base_frequency(),
+            periods: default_periods(),
+            centre: None,
+            amplitude: None,
+            max_velocity: None,
+            hold: Vec::new(),
+            design_iterations: default_design_iterations(),
+            design_seed: default_design_seed(),
+            cutoff_hz: default_cutoff(),
+            decimation: default_decimation(),
+            method: FitMethod::default(),
+            stribeck: true,
+            data: None,
+            validation_data: None,
+        }
+    }
+}
+
+impl IdentificationConfig {
+    /// Checks ranges the schema cannot express.
+    ///
+    /// # Errors
+    /// A message naming the key and value.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("identification.{k} = {v}: must be positive"))
+            }
+        };
+        pos("base_frequency_hz", self.base_frequency_hz)?;
+        pos("cutoff_hz", self.cutoff_hz)?;
+        for (k, v) in [
+            ("harmonics", self.harmonics),
+            ("periods", self.periods),
+            ("decimation", self.decimation),
+            ("design_iterations", self.design_iterations),
+        ] {
+            if v == 0 {
+                return Err(format!("identification.{k} = 0: must be at least 1"));
+            }
+        }
+        if self.periods < 2 && self.data.is_none() {
+            return Err(format!(
+                "identification.periods = {}: must be at least 2 (the first is discarded)",
+                self.periods
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Disturbances the plant applies (all zero by default), per joint:
@@ -176,6 +345,21 @@ pub enum TrajectoryConfig {
     Constant {
         /// Positions.
         position: PerJoint,
+    },
+    /// Finite Fourier series (Swevers et al. 1997):
+    /// `q_i = offset_i + Σ_l a_il/(ω_f l) sin(ω_f l t) − b_il/(ω_f l) cos(ω_f l t)`
+    /// with `ω_f = 2π base_frequency_hz`; `a` and `b` hold one list of `L`
+    /// coefficients (rad/s or m/s) per joint.
+    Fourier {
+        /// Base frequency, Hz.
+        base_frequency_hz: f64,
+        /// Offsets per joint.
+        #[serde(default)]
+        offset: PerJoint,
+        /// Sine coefficients, one list per joint.
+        a: Vec<Vec<f64>>,
+        /// Cosine coefficients, one list per joint.
+        b: Vec<Vec<f64>>,
     },
 }
 
@@ -510,6 +694,22 @@ impl Scenario {
         self.sensors
             .validate()
             .map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
+        if let Some(id) = &self.identification {
+            id.validate()
+                .map_err(|m| ScenarioError::Input(format!("{source}: {m}")))?;
+        }
+        if let TrajectoryConfig::Fourier {
+            base_frequency_hz, ..
+        } = self.trajectory
+        {
+            if !(base_frequency_hz.is_finite() && base_frequency_hz > 0.0) {
+                return bad(
+                    "trajectory.base_frequency_hz",
+                    base_frequency_hz,
+                    "must be a positive frequency in Hz",
+                );
+            }
+        }
         if let TrajectoryConfig::Quintic { move_duration, .. } = self.trajectory {
             if !(move_duration.is_finite() && move_duration > 0.0) {
                 return bad(

@@ -20,15 +20,16 @@ pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
 pub use config::{
-    ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, InitialState,
-    MetricsConfig, Mismatch, ObserverConfig, PlantKind, Scenario, TrajectoryConfig,
+    ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, FitMethod,
+    IdentificationConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig, PlantKind,
+    Scenario, TrajectoryConfig,
 };
 pub use controllers::{
     AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, ProjectionConfig,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};
-pub use run::{run, summary, write_outputs, RunOutput};
+pub use run::{run, run_recorded, summary, write_outputs, RunOutput};
 pub use summary::{Metrics, ObserverMetrics, Stats};
 pub use trace::{Trace, QUANTITIES};
 

@@ -58,7 +58,6 @@ impl Recorder for WithProgress<'_> {
 /// [`ScenarioError::Input`] if the initial state is rejected; simulation
 /// failures are returned inside [`RunOutput::error`] with the trace so far.
 pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, ScenarioError> {
-    reset(built)?;
     let total = built.loop_config.periods() + 1;
     let mut trace = Trace::new(
         &built.robot.model,
@@ -74,28 +73,45 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
             total,
             progress,
         };
-        let mut cl = ClosedLoop {
-            plant: &mut built.plant,
-            sensors: &mut built.sensors,
-            observer: built
-                .observer
-                .as_mut()
-                .map(|o| &mut **o as &mut dyn flexjoint_core::Observer),
-            controller: built.controller.as_mut(),
-            trajectory: built.trajectory.as_ref(),
-            actuators: &built.actuators,
-            joint_names: &built.joint_names,
-        };
-        cl.run_with_disturbance(&built.loop_config, Some(&built.disturbance), &mut rec)
+        run_recorded(built, &mut rec)?
     };
     let wall_time_s = start.elapsed().as_secs_f64();
     let metrics = Metrics::compute(&trace, built.scenario.metrics.after_s);
     Ok(RunOutput {
         trace,
         metrics,
-        error: result.err(),
+        error: result,
         wall_time_s,
     })
+}
+
+/// Runs `built` from its initial state, handing every sample to
+/// `recorder` (which sees the true state, the encoder readings, the
+/// estimate and the held torque). Returns the error that stopped the run
+/// early, if any; everything before it has been recorded.
+///
+/// # Errors
+/// [`ScenarioError::Input`] if the initial state is rejected.
+pub fn run_recorded(
+    built: &mut Built,
+    recorder: &mut dyn Recorder,
+) -> Result<Option<SimError>, ScenarioError> {
+    reset(built)?;
+    let mut cl = ClosedLoop {
+        plant: &mut built.plant,
+        sensors: &mut built.sensors,
+        observer: built
+            .observer
+            .as_mut()
+            .map(|o| &mut **o as &mut dyn flexjoint_core::Observer),
+        controller: built.controller.as_mut(),
+        trajectory: built.trajectory.as_ref(),
+        actuators: &built.actuators,
+        joint_names: &built.joint_names,
+    };
+    Ok(cl
+        .run_with_disturbance(&built.loop_config, Some(&built.disturbance), recorder)
+        .err())
 }
 
 /// The summary.json content.

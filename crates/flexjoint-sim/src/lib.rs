@@ -19,4 +19,4 @@ pub use integrator::{Integrator, IntegratorConfig, IntegratorStats, OdeSystem};
 pub use plant::{Energy, FlexibleDynamics, NativePlant};
 pub use rng::NoiseRng;
 pub use sensors::{Actuators, EncoderConfig, SensorConfig, Sensors};
-pub use trajectory::{Constant, Quintic, Sinusoid};
+pub use trajectory::{Constant, Fourier, Quintic, Sinusoid};

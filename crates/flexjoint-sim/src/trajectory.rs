@@ -100,6 +100,73 @@ impl Trajectory for Constant {
     }
 }
 
+/// Finite Fourier series per joint, the periodic excitation of Swevers,
+/// Ganseman, Tükel, De Schutter & Van Brussel (1997), "Optimal robot
+/// excitation and identification", IEEE T-RA 13(5), eq. (9):
+///
+/// ```text
+/// q_i(t) = q_i0 + Σ_{l=1..L} [ a_il/(ω_f l) sin(ω_f l t) − b_il/(ω_f l) cos(ω_f l t) ]
+/// ```
+///
+/// so that `q̇_i = Σ a_il cos(ω_f l t) + b_il sin(ω_f l t)`. `a` and `b` are
+/// `dof × L` (row `i`, column `l − 1`); the period is `2π/ω_f`. Every
+/// derivative up to the fourth is exact.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Fourier {
+    /// Offsets `q_i0`.
+    pub offset: DVector<f64>,
+    /// Base angular frequency `ω_f`, rad/s.
+    pub omega: f64,
+    /// Sine (velocity-cosine) coefficients `a_il`, rad/s or m/s.
+    pub a: nalgebra::DMatrix<f64>,
+    /// Cosine (velocity-sine) coefficients `b_il`, rad/s or m/s.
+    pub b: nalgebra::DMatrix<f64>,
+}
+
+impl Fourier {
+    /// Number of harmonics `L`.
+    #[must_use]
+    pub fn harmonics(&self) -> usize {
+        self.a.ncols()
+    }
+
+    /// Period `2π/ω_f`, s.
+    #[must_use]
+    pub fn period(&self) -> f64 {
+        2.0 * std::f64::consts::PI / self.omega
+    }
+}
+
+impl Trajectory for Fourier {
+    fn dof(&self) -> usize {
+        self.offset.len()
+    }
+
+    fn sample(&self, t: f64, out: &mut ReferenceSample) {
+        for i in 0..self.dof() {
+            let (mut p, mut v, mut a, mut j, mut s4) = (self.offset[i], 0.0, 0.0, 0.0, 0.0);
+            for l in 0..self.harmonics() {
+                let w = self.omega * (l + 1) as f64;
+                let (sn, cs) = (w * t).sin_cos();
+                // q = s sin + c cos with s = a/w, c = -b/w
+                let (s, c) = (self.a[(i, l)] / w, -self.b[(i, l)] / w);
+                let even = s * sn + c * cs;
+                let odd = s * cs - c * sn;
+                p += even;
+                v += w * odd;
+                a -= w * w * even;
+                j -= w * w * w * odd;
+                s4 += w * w * w * w * even;
+            }
+            out.q[i] = p;
+            out.qd[i] = v;
+            out.qdd[i] = a;
+            out.q3[i] = j;
+            out.q4[i] = s4;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -162,5 +229,23 @@ mod tests {
         assert!((r.q[1] + 1.0).abs() < 1e-15);
         q.sample(2.0, &mut r);
         assert!((r.q[0] - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn fourier_derivatives_and_period() {
+        let f = Fourier {
+            offset: DVector::from_vec(vec![0.1, -0.2]),
+            omega: 2.0 * std::f64::consts::PI * 0.1,
+            a: nalgebra::DMatrix::from_row_slice(2, 3, &[0.3, -0.1, 0.2, 0.05, 0.4, -0.3]),
+            b: nalgebra::DMatrix::from_row_slice(2, 3, &[-0.2, 0.1, 0.0, 0.3, -0.1, 0.2]),
+        };
+        check_derivatives(&f, &[0.0, 1.3, 4.7, 8.9]);
+        let (mut r0, mut r1) = (ReferenceSample::zeros(2), ReferenceSample::zeros(2));
+        f.sample(1.7, &mut r0);
+        f.sample(1.7 + f.period(), &mut r1);
+        assert!((&r0.q - &r1.q).norm() < 1e-12 && (&r0.qd - &r1.qd).norm() < 1e-12);
+        // at t = 0 the velocity is the sum of the a coefficients
+        f.sample(0.0, &mut r0);
+        assert!((r0.qd[0] - 0.4).abs() < 1e-12 && (r0.qd[1] - 0.15).abs() < 1e-12);
     }
 }
