@@ -29,13 +29,20 @@ pub struct IdentifyArgs {
 /// [`CliError::Runtime`] for unidentifiable parameters, a diverged run or
 /// physically invalid estimates (after writing what was computed).
 pub fn run(a: &IdentifyArgs) -> Result<String, CliError> {
-    let mut stages = |s: &str| eprintln!("{s} ...");
-    let id = flexjoint_ident::identify(&a.scenario, &a.set, &a.out, &mut stages).map_err(
-        |e| match e {
-            IdentError::Input(m) => CliError::Input(m),
-            other => CliError::Runtime(other.to_string()),
-        },
-    )?;
+    // stage lines only for a person watching (like the progress bar of run)
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let mut stages = |s: &str| {
+        if tty {
+            eprintln!("{s} ...");
+        }
+    };
+    let id =
+        flexjoint_ident::identify(&a.scenario, &a.set, &a.out, &mut stages).map_err(
+            |e| match e {
+                IdentError::Input(m) => CliError::Input(m),
+                other => CliError::Runtime(other.to_string()),
+            },
+        )?;
     let r = &id.report;
     let mut out = String::new();
     out.push_str(&format!(

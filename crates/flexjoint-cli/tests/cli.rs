@@ -634,3 +634,83 @@ fn check_reports_findings_and_exit_codes() {
     let out = run(&["check", d.join("nope.toml").to_str().unwrap()]);
     assert_input_error(&out, &["nope.toml"]);
 }
+
+fn identification_scenario() -> String {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots/rcmm/scenarios/identification.toml");
+    p.display().to_string()
+}
+
+#[test]
+fn identify_bad_settings_exit_2_naming_the_key() {
+    let d = dir("identify-bad");
+    let out = d.join("out");
+    let sc = identification_scenario();
+    let o = out.display().to_string();
+    let r = run(&[
+        "identify",
+        &sc,
+        "--out",
+        &o,
+        "--set",
+        "identification.cutoff_hz=80.0",
+    ]);
+    assert_input_error(&r, &["identification.cutoff_hz = 80", "Nyquist"]);
+    let r = run(&[
+        "identify",
+        &sc,
+        "--out",
+        &o,
+        "--set",
+        "identification.harmonic=3",
+    ]);
+    assert_input_error(&r, &["identification.toml", "harmonic"]);
+    let r = run(&[
+        "identify",
+        &sc,
+        "--out",
+        &o,
+        "--set",
+        "identification.hold=[\"q9\"]",
+    ]);
+    assert_input_error(&r, &["identification.hold", "q9"]);
+    let r = run(&[
+        "identify",
+        &sc,
+        "--out",
+        &o,
+        "--set",
+        "identification.periods=1",
+    ]);
+    assert_input_error(&r, &["identification.periods = 1"]);
+}
+
+#[test]
+fn identify_reports_a_joint_that_never_moves_as_unidentifiable() {
+    let d = dir("identify-hold");
+    let o = d.join("out").display().to_string();
+    let sc = identification_scenario();
+    let r = run(&[
+        "identify",
+        &sc,
+        "--out",
+        &o,
+        "--set",
+        "identification.hold=[\"d3\"]",
+        "--set",
+        "identification.design_iterations=30",
+        "--set",
+        "identification.periods=2",
+        "--set",
+        "identification.base_frequency_hz=0.25",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "stderr: {err}");
+    assert!(
+        err.contains("unidentifiable") && err.contains("d3.viscous"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    // the excitation record is kept
+    assert!(d.join("out/excitation.csv").exists());
+}

@@ -115,11 +115,20 @@ impl Record {
     ///
     /// # Errors
     /// [`IdentError::Output`] naming the file.
-    pub fn write_csv(&self, path: &Path, joints: &[String], prismatic: &[bool]) -> Result<(), IdentError> {
+    pub fn write_csv(
+        &self,
+        path: &Path,
+        joints: &[String],
+        prismatic: &[bool],
+    ) -> Result<(), IdentError> {
         let fail = |e: std::io::Error| IdentError::Output(format!("{}: {e}", path.display()));
         let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(fail)?);
         let mut header = String::from("t [s]");
-        for (name, rev, pri) in [("q", "rad", "m"), ("theta", "rad", "rad"), ("tau", "N·m", "N·m")] {
+        for (name, rev, pri) in [
+            ("q", "rad", "m"),
+            ("theta", "rad", "rad"),
+            ("tau", "N·m", "N·m"),
+        ] {
             for (j, joint) in joints.iter().enumerate() {
                 let unit = if prismatic[j] { pri } else { rev };
                 header.push_str(&format!(",{name}.{joint} [{unit}]"));
@@ -148,7 +157,7 @@ impl Record {
             return Err(format!("{n} samples: at least 3 are needed"));
         }
         let h = (self.t[n - 1] - self.t[0]) / (n - 1) as f64;
-        if !(h > 0.0) {
+        if h.is_nan() || h <= 0.0 {
             return Err("time does not increase".to_owned());
         }
         for k in 1..n {
@@ -207,7 +216,11 @@ pub struct Processed {
 /// # Errors
 /// [`IdentError::Input`] for a cut-off at or above the Nyquist frequency of
 /// the decimated rate, or too short a record.
-pub fn process(rec: &Record, joints: &[JointParams], p: &Processing) -> Result<Processed, IdentError> {
+pub fn process(
+    rec: &Record,
+    joints: &[JointParams],
+    p: &Processing,
+) -> Result<Processed, IdentError> {
     let h = rec.sample_period().map_err(IdentError::Input)?;
     let n = joints.len();
     let dec = p.decimation.max(1);

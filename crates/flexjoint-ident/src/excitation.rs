@@ -151,7 +151,8 @@ pub fn design(
         }
     }
     for i in 0..n {
-        if !bounds.hold[i] && !(bounds.amplitude[i] > 0.0 && bounds.max_velocity[i] > 0.0) {
+        let positive = bounds.amplitude[i] > 0.0 && bounds.max_velocity[i] > 0.0;
+        if !bounds.hold[i] && !positive {
             return Err(IdentError::Input(format!(
                 "identification: joint {}: amplitude {} and max_velocity {} must be positive",
                 s.joints[i], bounds.amplitude[i], bounds.max_velocity[i]
@@ -184,7 +185,12 @@ pub fn design(
         let mut t = best_t.clone();
         // perturb relative to the current coefficient scale of each joint
         for i in 0..n {
-            let scale = t.a.row(i).abs().max().max(t.b.row(i).abs().max()).max(1e-12);
+            let scale =
+                t.a.row(i)
+                    .abs()
+                    .max()
+                    .max(t.b.row(i).abs().max())
+                    .max(1e-12);
             for l in 0..harmonics {
                 t.a[(i, l)] += sigma * scale * gaussian(&mut rng);
                 t.b[(i, l)] += sigma * scale * gaussian(&mut rng);

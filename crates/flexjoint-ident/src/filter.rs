@@ -42,7 +42,7 @@ impl Butterworth2 {
         let norm = 1.0 / (1.0 + s2 * k + k * k);
         let b0 = k * k * norm;
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let pad = (3.0 * sample_rate_hz / cutoff_hz).ceil() as usize;
+        let pad = (6.0 * sample_rate_hz / cutoff_hz).ceil() as usize;
         Ok(Self {
             b: [b0, 2.0 * b0, b0],
             a: [2.0 * (k * k - 1.0) * norm, (1.0 - s2 * k + k * k) * norm],
@@ -57,7 +57,8 @@ impl Butterworth2 {
         let (mut x1, mut x2, mut y1, mut y2) = (x0, x0, x0, x0);
         for v in x.iter_mut() {
             let xn = *v;
-            let yn = self.b[0] * xn + self.b[1] * x1 + self.b[2] * x2 - self.a[0] * y1 - self.a[1] * y2;
+            let yn =
+                self.b[0] * xn + self.b[1] * x1 + self.b[2] * x2 - self.a[0] * y1 - self.a[1] * y2;
             x2 = x1;
             x1 = xn;
             y2 = y1;
@@ -67,7 +68,7 @@ impl Butterworth2 {
     }
 
     /// Zero-phase filtering: forward and backward passes over the signal
-    /// extended at both ends by its point reflection (`2 x₀ − x_k`, as
+    /// extended at both ends, by `6 f_s/f_c` samples, with its point reflection (`2 x₀ − x_k`, as
     /// `scipy.signal.filtfilt` does), which keeps the ends free of start-up
     /// transients for slowly varying signals.
     #[must_use]
@@ -168,7 +169,11 @@ mod tests {
         let f = Butterworth2::lowpass(5.0, 1000.0).unwrap();
         let x: Vec<f64> = (0..3000).map(|k| 0.3 + 1e-3 * k as f64).collect();
         let y = f.filtfilt(&x);
-        let worst = x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let worst = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(worst < 1e-9, "ramp changed by {worst}");
     }
 

@@ -11,6 +11,10 @@ use crate::IdentError;
 /// Search interval of the Stribeck exponents `f_i4`, s/rad (or s/m).
 pub const STRIBECK_RANGE: (f64, f64) = (0.1, 1.0e4);
 
+/// A joint is taken as moving when the RMS of its velocity exceeds this
+/// many smoothing velocities `v_s` of its friction model.
+pub const MIN_VELOCITY_RMS_BANDS: f64 = 10.0;
+
 /// The result of a fit.
 #[derive(Debug, Clone)]
 pub struct Fit {
@@ -48,8 +52,11 @@ pub struct Fit {
 /// errors are `√diag(σ̂² (JᵀWJ)⁻¹)` with `σ̂² = rᵀWr / (rows − parameters)`.
 ///
 /// # Errors
-/// [`IdentError::Unidentifiable`] when the regressor is rank deficient
-/// (the excitation does not determine some parameters: they are named),
+/// [`IdentError::Unidentifiable`] when a joint barely moves (RMS velocity
+/// below [`MIN_VELOCITY_RMS_BANDS`] `v_s`: its friction parameters), when
+/// the regressor is rank deficient (all named). Parameters that the data
+/// determine only in combination (the covariance is singular in their
+/// direction) get an infinite standard error,
 /// [`IdentError::Input`] for too few rows.
 pub fn fit(
     st: &Stacked,
@@ -63,6 +70,32 @@ pub fn fit(
             "{} regression rows for {p} parameters: record more samples",
             st.rows()
         )));
+    }
+    // a joint that barely moves: its friction is not separable (the speed
+    // must leave the smoothing band of tanh(v/v_s) for Coulomb and viscous
+    // friction to differ)
+    let still: Vec<String> = (0..s.dof())
+        .filter(|&i| st.velocity_rms(i) < MIN_VELOCITY_RMS_BANDS * s.smoothing[i])
+        .flat_map(|i| {
+            let j = &s.joints[i];
+            let mut v = vec![format!("{j}.coulomb")];
+            if s.stribeck {
+                v.push(format!("{j}.stiction"));
+            }
+            v.push(format!("{j}.viscous"));
+            if s.stribeck {
+                v.push(format!("{j}.stribeck"));
+            }
+            v
+        })
+        .collect();
+    if !still.is_empty() {
+        let a = st.matrix(s, f4_start);
+        let cond = a.svd(false, false).singular_values;
+        return Err(IdentError::Unidentifiable {
+            parameters: still,
+            condition: cond.max() / cond.min(),
+        });
     }
     let mut f4 = f4_start.map(|v| v.clamp(STRIBECK_RANGE.0, STRIBECK_RANGE.1));
     let a0 = st.matrix(s, &f4);
@@ -197,7 +230,9 @@ fn normal(st: &Stacked, a: &DMatrix<f64>, w: &[f64]) -> (DMatrix<f64>, DVector<f
 
 /// Solves `G x = h` with Jacobi scaling and Cholesky; `None` if singular.
 fn solve_spd(g: &DMatrix<f64>, h: &DVector<f64>) -> Option<DVector<f64>> {
-    let d: DVector<f64> = g.diagonal().map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 1.0 });
+    let d: DVector<f64> = g
+        .diagonal()
+        .map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 1.0 });
     let gs = DMatrix::from_fn(g.nrows(), g.ncols(), |i, j| g[(i, j)] * d[i] * d[j]);
     let hs = h.component_mul(&d);
     let chol = gs.cholesky()?;
@@ -411,7 +446,9 @@ fn standard_errors(
     };
     let (g, _) = normal(st, &j, w);
     let sigma2 = wcost(st, r, w) / (st.rows() - p) as f64;
-    let d: DVector<f64> = g.diagonal().map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
+    let d: DVector<f64> = g
+        .diagonal()
+        .map(|v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 });
     let gs = DMatrix::from_fn(p, p, |a, b| g[(a, b)] * d[a] * d[b]);
     let eig = SymmetricEigen::new(gs);
     let lmax = eig.eigenvalues.max();

@@ -77,6 +77,16 @@ pub fn identify(
     std::fs::create_dir_all(out)
         .map_err(|e| IdentError::Output(format!("{}: cannot create: {e}", out.display())))?;
 
+    if cfg.data.is_none() {
+        #[allow(clippy::cast_precision_loss)]
+        let nyquist = 0.5 * scenario.control_rate_hz / cfg.decimation as f64;
+        if cfg.cutoff_hz >= nyquist {
+            return Err(input(format!(
+                "{source}: identification.cutoff_hz = {}: must stay below {nyquist} Hz, the Nyquist frequency after decimation by {}",
+                cfg.cutoff_hz, cfg.decimation
+            )));
+        }
+    }
     let built = build(scenario.clone(), &dir, &source)?;
     let truth_robot = built.robot.clone();
     let prior = built.model_robot.clone();
@@ -129,8 +139,12 @@ pub fn identify(
             s.trajectory = TrajectoryConfig::Fourier {
                 base_frequency_hz: cfg.base_frequency_hz,
                 offset: PerJoint::Each(f.offset.iter().copied().collect()),
-                a: (0..n).map(|i| f.a.row(i).iter().copied().collect()).collect(),
-                b: (0..n).map(|i| f.b.row(i).iter().copied().collect()).collect(),
+                a: (0..n)
+                    .map(|i| f.a.row(i).iter().copied().collect())
+                    .collect(),
+                b: (0..n)
+                    .map(|i| f.b.row(i).iter().copied().collect())
+                    .collect(),
             };
             #[allow(clippy::cast_precision_loss)]
             let duration = period * cfg.periods as f64;
@@ -162,7 +176,13 @@ pub fn identify(
         skip_before_s: skip,
     };
     let pr = process(&rec, &prior.joints, &processing)?;
-    let stacked = Stacked::new(&model, &structure, &pr.samples, Some(pr.kept), Some(pr.filter))?;
+    let stacked = Stacked::new(
+        &model,
+        &structure,
+        &pr.samples,
+        Some(pr.kept),
+        Some(pr.filter),
+    )?;
     progress("fitting");
     let result = fit(&stacked, &structure, cfg.method, &f4_start)?;
 
@@ -191,7 +211,11 @@ pub fn identify(
             ..processing
         },
     )?;
-    let vt: Vec<f64> = vsamples.kept.iter().map(|&k| vsamples.samples.t[k]).collect();
+    let vt: Vec<f64> = vsamples
+        .kept
+        .iter()
+        .map(|&k| vsamples.samples.t[k])
+        .collect();
     let vst = Stacked::new(
         &model,
         &structure,
@@ -237,7 +261,16 @@ pub fn identify(
     let nbase = structure.base.len();
     let beta_std = result.std_err.rows(0, nbase).into_owned();
     let mut mapping_json = Value::Null;
-    match consistent_parameters(&prior.model, structure.base.projection(), &pi0, &beta, &beta_std) {
+    // friction coefficients estimated below zero (not significant, or a
+    // model error) enter the model file as zero
+    let mut clamped: Vec<String> = Vec::new();
+    match consistent_parameters(
+        &prior.model,
+        structure.base.projection(),
+        &pi0,
+        &beta,
+        &beta_std,
+    ) {
         Err(e) => model_error = Some(e),
         Ok(map) => {
             mapping_json = json!({
@@ -253,14 +286,22 @@ pub fn identify(
             let nb = structure.base.len();
             for (i, j) in r.joints.iter_mut().enumerate() {
                 let x = &result.linear;
-                j.friction.coulomb = x[nb + fp * i];
+                let mut take = |what: &str, v: f64| {
+                    if v < 0.0 {
+                        clamped.push(format!("{}.{what}", joints[i]));
+                        0.0
+                    } else {
+                        v
+                    }
+                };
+                j.friction.coulomb = take("coulomb", x[nb + fp * i]);
                 if structure.stribeck {
-                    j.friction.stiction = x[nb + fp * i + 1];
-                    j.friction.viscous = x[nb + fp * i + 2];
+                    j.friction.stiction = take("stiction", x[nb + fp * i + 1]);
+                    j.friction.viscous = take("viscous", x[nb + fp * i + 2]);
                     j.friction.stribeck = result.stribeck[i];
                 } else {
                     j.friction.stiction = 0.0;
-                    j.friction.viscous = x[nb + fp * i + 1];
+                    j.friction.viscous = take("viscous", x[nb + fp * i + 1]);
                 }
             }
             id_robot = Some(r);
@@ -276,13 +317,14 @@ pub fn identify(
             let scale = truth
                 .as_ref()
                 .map_or(0.0, |z| z.iter().fold(0.0f64, |a, v| a.max(v.abs())));
-            let rel = t.and_then(|tv| {
-                (tv.abs() > 1e-9 * scale).then(|| (estimate[k] - tv) / tv.abs())
-            });
+            let rel =
+                t.and_then(|tv| (tv.abs() > 1e-9 * scale).then(|| (estimate[k] - tv) / tv.abs()));
+            let determined = result.std_err[k].is_finite();
             json!({
                 "name": name,
+                "identifiable": determined,
                 "true": t,
-                "estimate": estimate[k],
+                "estimate": if determined { json!(estimate[k]) } else { Value::Null },
                 "std_err": finite_or_null(result.std_err[k]),
                 "prior": prior_v,
                 "relative_error": rel,
@@ -317,6 +359,7 @@ pub fn identify(
         "model_file": id_robot.as_ref().map(|_| "identified-model.toml"),
         "model_error": model_error,
         "standard_parameter_mapping": mapping_json,
+        "model_friction_clamped_to_zero": clamped,
     });
     write_text(
         &out.join("identified.json"),
@@ -406,16 +449,29 @@ fn consistent_parameters(
     beta_std: &DVector<f64>,
 ) -> Result<Mapping, String> {
     let n = prior.dof();
-    let w = beta_std.map(|s| if s.is_finite() && s > 0.0 { 1.0 / s } else { 0.0 });
+    let w = beta_std.map(|s| {
+        if s.is_finite() && s > 0.0 {
+            1.0 / s
+        } else {
+            0.0
+        }
+    });
     let wmax = w.amax();
-    let w = if wmax > 0.0 { w / wmax } else { DVector::from_element(beta.len(), 1.0) };
+    let w = if wmax > 0.0 {
+        w / wmax
+    } else {
+        DVector::from_element(beta.len(), 1.0)
+    };
     let u = DMatrix::from_fn(p.nrows(), n, |r, b| {
-        w[r] * (0..10).map(|k| p[(r, 10 * b + k)] * pi0[10 * b + k]).sum::<f64>()
+        w[r] * (0..10)
+            .map(|k| p[(r, 10 * b + k)] * pi0[10 * b + k])
+            .sum::<f64>()
     });
     let wb = beta.component_mul(&w);
-    let mut alpha = (u.tr_mul(&u))
-        .cholesky()
-        .map_or_else(|| DVector::from_element(n, 1.0), |c| c.solve(&u.tr_mul(&wb)));
+    let mut alpha = (u.tr_mul(&u)).cholesky().map_or_else(
+        || DVector::from_element(n, 1.0),
+        |c| c.solve(&u.tr_mul(&wb)),
+    );
     for a in alpha.iter_mut() {
         if !(a.is_finite() && *a > 0.0) {
             *a = 1.0;
@@ -426,15 +482,18 @@ fn consistent_parameters(
     let s2 = pis.map(|v| (v.abs() + floor).powi(2));
     let ps2 = DMatrix::from_fn(p.nrows(), p.ncols(), |i, j| p[(i, j)] * s2[j]);
     let g = &ps2 * p.transpose();
-    let delta = g
-        .cholesky()
-        .map_or_else(|| DVector::zeros(pi0.len()), |c| ps2.transpose() * c.solve(&(beta - p * &pis)));
+    let delta = g.cholesky().map_or_else(
+        || DVector::zeros(pi0.len()),
+        |c| ps2.transpose() * c.solve(&(beta - p * &pis)),
+    );
     let valid = |t: f64| prior.with_inertial_parameters(&(&pis + &delta * t)).ok();
     let (model, t) = if let Some(m) = valid(1.0) {
         (m, 1.0)
     } else {
         let Some(m0) = valid(0.0) else {
-            return Err("the identified base parameters give no physically valid link inertials".to_owned());
+            return Err(
+                "the identified base parameters give no physically valid link inertials".to_owned(),
+            );
         };
         let (mut lo, mut hi, mut best) = (0.0, 1.0, m0);
         for _ in 0..40 {
@@ -512,7 +571,13 @@ fn excitation_bounds(
         let prismatic = body.kind == JointKind::Prismatic;
         let bounded = l.lower.is_finite() && l.upper.is_finite();
         b.centre[i] = centre.as_ref().map_or_else(
-            || if bounded { 0.5 * (l.lower + l.upper) } else { 0.0 },
+            || {
+                if bounded {
+                    0.5 * (l.lower + l.upper)
+                } else {
+                    0.0
+                }
+            },
             |c| c[i],
         );
         b.amplitude[i] = amplitude.as_ref().map_or_else(
@@ -568,7 +633,12 @@ struct Simulated {
 }
 
 impl Simulated {
-    fn write_csv(&self, path: &Path, joints: &[String], prismatic: &[bool]) -> Result<(), IdentError> {
+    fn write_csv(
+        &self,
+        path: &Path,
+        joints: &[String],
+        prismatic: &[bool],
+    ) -> Result<(), IdentError> {
         self.record.write_csv(path, joints, prismatic)
     }
 }

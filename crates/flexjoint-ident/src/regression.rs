@@ -43,7 +43,10 @@ impl Structure {
         let base = BaseParameters::compute(model)?;
         Ok(Self {
             base,
-            smoothing: joints.iter().map(|j| j.friction.smoothing_velocity).collect(),
+            smoothing: joints
+                .iter()
+                .map(|j| j.friction.smoothing_velocity)
+                .collect(),
             stribeck,
             joints: model.joint_names().map(str::to_owned).collect(),
         })
@@ -204,9 +207,9 @@ impl Stacked {
                 &samples.qd[k],
                 &samples.qdd[k],
             )?;
-            for i in 0..n {
-                for c in 0..nb {
-                    full[i][c][k] = r[(i, c)];
+            for (i, cols) in full.iter_mut().enumerate() {
+                for (c, col) in cols.iter_mut().enumerate() {
+                    col[k] = r[(i, c)];
                 }
             }
         }
@@ -252,6 +255,15 @@ impl Stacked {
     #[must_use]
     pub fn rows(&self) -> usize {
         self.y.len()
+    }
+
+    /// RMS of joint `i`'s velocity over the kept samples.
+    #[must_use]
+    pub fn velocity_rms(&self, i: usize) -> f64 {
+        let ss: f64 = self.kept.iter().map(|&k| self.vfull[i][k].powi(2)).sum();
+        #[allow(clippy::cast_precision_loss)]
+        let m = self.kept.len().max(1) as f64;
+        (ss / m).sqrt()
     }
 
     /// Number of joints.
