@@ -8,7 +8,7 @@
 //! - [`data`]: the measured record (link and motor encoders, motor torque;
 //!   simulated, or read from a CSV in the trace format), zero-phase
 //!   filtering and differentiation, the joint torque `K(θ/N − q)`;
-//! - [`regression`] and [`fit`]: the link-side model linear in the base
+//! - [`regression`] and [`mod@fit`]: the link-side model linear in the base
 //!   inertial parameters and the Coulomb, stiction and viscous
 //!   coefficients, with the Stribeck exponents by variable projection;
 //!   ordinary and weighted least squares with standard errors; rank
