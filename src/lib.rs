@@ -16,7 +16,8 @@
 //!   finite-difference observers;
 //! - [`control`] (`flexjoint-control`): controllers;
 //! - [`scenario`] (`flexjoint-scenario`): scenario files, runs, outputs and
-//!   the pre-run check.
+//!   the pre-run check;
+//! - [`ident`] (`flexjoint-ident`): parameter identification.
 //!
 //! # Example
 //! ```no_run
@@ -35,6 +36,7 @@ pub use flexjoint_core::{
     ControlInput, Controller, Estimate, FlexState, JointParams, Measurement, Observer, Plant,
     ReferenceSample, Stribeck, Trajectory, Transmission,
 };
+pub use flexjoint_ident as ident;
 pub use flexjoint_model as model;
 pub use flexjoint_observers as observers;
 pub use flexjoint_scenario as scenario;

@@ -762,3 +762,44 @@ fn invalid_programmatic_models() {
         assert_mentions(&e.to_string(), &parts);
     }
 }
+
+#[test]
+fn link_inertial_overrides_replace_the_urdf_inertial_and_are_checked() {
+    let dir = TempDir::new("link_inertial_overrides");
+    dir.write("robot.urdf", &good_urdf());
+    let base = format!("urdf = \"robot.urdf\"\n[joints.q1]\n{GOOD_JOINT}\n");
+    let ok = dir.write(
+        "ok.toml",
+        &format!("{base}\n[links.a]\nmass = 2.5\ncom = [0.1, 0.0, -0.2]\ninertia = [0.03, 0.0, 0.001, 0.02, 0.0, 0.025]\n"),
+    );
+    let r = Robot::from_file(&ok).unwrap();
+    let body = &r.model.bodies()[0];
+    assert_eq!(body.link, "a");
+    assert!((body.inertia.mass - 2.5).abs() < 1e-15);
+    let c = body.inertia.com();
+    assert!((c.x - 0.1).abs() < 1e-14 && (c.z + 0.2).abs() < 1e-14);
+    let ic = body.inertia.inertia_com();
+    assert!((ic[(0, 2)] - 0.001).abs() < 1e-14 && (ic[(1, 1)] - 0.02).abs() < 1e-14);
+    // the other body keeps its URDF inertial
+    let plain = Robot::from_file(dir.write("plain.toml", &base)).unwrap();
+    assert_eq!(r.model.bodies()[1].inertia, plain.model.bodies()[1].inertia);
+
+    let (_, msg) = toml_error(
+        &dir,
+        "unknown_link",
+        &format!("{base}\n[links.nope]\nmass = 1.0\ncom = [0.0, 0.0, 0.0]\ninertia = [1.0, 0.0, 0.0, 1.0, 0.0, 1.0]\n"),
+    );
+    assert_mentions(&msg, &["links.nope", "a, b"]);
+    let (_, msg) = toml_error(
+        &dir,
+        "bad_inertia",
+        &format!("{base}\n[links.b]\nmass = 1.0\ncom = [0.0, 0.0, 0.0]\ninertia = [1.0, 0.0, 0.0, 1.0, 0.0, 3.0]\n"),
+    );
+    assert_mentions(&msg, &["links.b", "triangle"]);
+    let (_, msg) = toml_error(
+        &dir,
+        "negative_mass",
+        &format!("{base}\n[links.b]\nmass = -1.0\ncom = [0.0, 0.0, 0.0]\ninertia = [1.0, 0.0, 0.0, 1.0, 0.0, 1.0]\n"),
+    );
+    assert_mentions(&msg, &["links.b", "-1"]);
+}
