@@ -647,42 +647,24 @@ fn identify_bad_settings_exit_2_naming_the_key() {
     let out = d.join("out");
     let sc = identification_scenario();
     let o = out.display().to_string();
-    let r = run(&[
-        "identify",
-        &sc,
-        "--out",
-        &o,
-        "--set",
-        "identification.cutoff_hz=80.0",
-    ]);
-    assert_input_error(&r, &["identification.cutoff_hz = 80", "Nyquist"]);
-    let r = run(&[
-        "identify",
-        &sc,
-        "--out",
-        &o,
-        "--set",
-        "identification.harmonic=3",
-    ]);
-    assert_input_error(&r, &["identification.toml", "harmonic"]);
-    let r = run(&[
-        "identify",
-        &sc,
-        "--out",
-        &o,
-        "--set",
-        "identification.hold=[\"q9\"]",
-    ]);
-    assert_input_error(&r, &["identification.hold", "q9"]);
-    let r = run(&[
-        "identify",
-        &sc,
-        "--out",
-        &o,
-        "--set",
-        "identification.periods=1",
-    ]);
-    assert_input_error(&r, &["identification.periods = 1"]);
+    for (set, needles) in [
+        (
+            "identification.cutoff_hz=80.0",
+            &["identification.cutoff_hz = 80", "Nyquist"][..],
+        ),
+        (
+            "identification.harmonic=3",
+            &["identification.toml", "harmonic"],
+        ),
+        (
+            "identification.hold=[\"q9\"]",
+            &["identification.hold", "q9"],
+        ),
+        ("identification.periods=1", &["identification.periods = 1"]),
+    ] {
+        let r = run(&["identify", &sc, "--out", &o, "--set", set]);
+        assert_input_error(&r, needles);
+    }
 }
 
 #[test]

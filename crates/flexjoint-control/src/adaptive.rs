@@ -179,13 +179,14 @@ pub struct AdaptiveController {
     joints: Vec<JointParams>,
     gains: AdaptiveGains,
     gamma_inv: DMatrix<f64>,
+    /// Γ's diagonal when Γ is diagonal (the update is then elementwise).
+    gamma_diag: Option<DVector<f64>>,
     options: AdaptiveOptions,
     k_inv: DVector<f64>,
     pi0: DVector<f64>,
     pi_hat: DVector<f64>,
     lower: DVector<f64>,
     upper: DVector<f64>,
-    yb: DMatrix<f64>,
     qr_d: DVector<f64>,
     qr_dd: DVector<f64>,
     r: DVector<f64>,
@@ -253,6 +254,8 @@ impl AdaptiveController {
             .map_err(|e| Error::Invalid(format!("base parameters: {e}")))?;
         let p = base.len();
         let gamma_inv = check_gamma(&gains.gamma, p)?;
+        let diagonal = (0..p).all(|i| (0..p).all(|j| i == j || gains.gamma[(i, j)] == 0.0));
+        let gamma_diag = diagonal.then(|| gains.gamma.diagonal());
         let pi0 = base
             .from_standard(&model.inertial_parameters())
             .map_err(|e| Error::Invalid(e.to_string()))?;
@@ -276,13 +279,13 @@ impl AdaptiveController {
             joints,
             gains,
             gamma_inv,
+            gamma_diag,
             options,
             k_inv,
             pi_hat: pi0.clone(),
             pi0,
             lower,
             upper,
-            yb: DMatrix::zeros(n, p),
             qr_d: DVector::zeros(n),
             qr_dd: DVector::zeros(n),
             r: DVector::zeros(n),
@@ -452,7 +455,7 @@ impl AdaptiveController {
             self.qr_dd[i] = rf.qdd[i] - lambda[i] * ed;
             self.r[i] = ed + lambda[i] * e;
         }
-        regressor(
+        let y = regressor(
             &self.model_reg,
             &mut self.data_reg,
             q,
@@ -461,9 +464,19 @@ impl AdaptiveController {
             &self.qr_dd,
         )
         .ok()?;
-        self.base.select(&self.data_reg, &mut self.yb).ok()?;
-        self.y_pi.gemv(1.0, &self.yb, &self.pi_hat, 0.0);
-        self.yt_r.gemv_tr(1.0, &self.yb, &self.r, 0.0);
+        // Y_s π̂ and Y_sᵀ r straight from the base columns of the full
+        // regressor (no copy into a Y_B buffer)
+        self.y_pi.fill(0.0);
+        for (c, &col) in self.base.columns().iter().enumerate() {
+            let yc = y.column(col);
+            let p = self.pi_hat[c];
+            let mut acc = 0.0;
+            for i in 0..n {
+                self.y_pi[i] += yc[i] * p;
+                acc += yc[i] * self.r[i];
+            }
+            self.yt_r[c] = acc;
+        }
 
         let flexible = self.options.form == AdaptiveForm::Flexible;
         let wind = flexible && self.options.deflection_feedforward;
@@ -519,7 +532,12 @@ impl AdaptiveController {
         }
 
         // adaptation (8), explicit Euler over the period, then projection
-        self.g_yt_r.gemv(1.0, &self.gains.gamma, &self.yt_r, 0.0);
+        match &self.gamma_diag {
+            Some(d) => self
+                .g_yt_r
+                .zip_zip_apply(d, &self.yt_r, |g, d, y| *g = d * y),
+            None => self.g_yt_r.gemv(1.0, &self.gains.gamma, &self.yt_r, 0.0),
+        }
         for k in 0..self.pi_hat.len() {
             let p = self.pi_hat[k] - input.dt * self.g_yt_r[k];
             self.pi_hat[k] = p.clamp(self.lower[k], self.upper[k]);
