@@ -173,7 +173,7 @@ pub fn identify(
     let processing = Processing {
         cutoff_hz: cfg.cutoff_hz,
         decimation: cfg.decimation,
-        skip_before_s: skip,
+        skip_before_s: cfg.skip_s.unwrap_or(skip),
     };
     let pr = process(&rec, &prior.joints, &processing)?;
     let stacked = Stacked::new(
@@ -203,11 +203,7 @@ pub fn identify(
         &vrec,
         &prior.joints,
         &Processing {
-            skip_before_s: if cfg.validation_data.is_some() {
-                0.0
-            } else {
-                scenario.metrics.after_s
-            },
+            skip_before_s: scenario.metrics.after_s,
             ..processing
         },
     )?;

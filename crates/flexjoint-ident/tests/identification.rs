@@ -234,3 +234,55 @@ fn simulated_noise_free_identification_recovers_friction() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Measured data in the trace format give the same fit as the run that
+/// recorded them: the excitation and validation records written by a
+/// simulated identification are fed back as `identification.data` and
+/// `validation_data`.
+#[test]
+fn recorded_csv_data_reproduce_the_simulated_fit() {
+    let base = std::env::temp_dir().join(format!("flexjoint-ident-csv-{}", std::process::id()));
+    let (first, second) = (base.join("sim"), base.join("csv"));
+    let file = root().join("robots/rcmm/scenarios/identification.toml");
+    let common = [
+        "identification.design_iterations=100",
+        "identification.periods=2",
+        "identification.base_frequency_hz=0.25",
+        "identification.skip_s=4.0",
+        "duration=6.0",
+    ];
+    let sets: Vec<String> = common.iter().map(|s| (*s).to_owned()).collect();
+    let sim = identify(&file, &sets, &first, &mut |_| {}).unwrap();
+    let mut sets2 = sets.clone();
+    sets2.push(format!(
+        "identification.data={:?}",
+        first.join("excitation.csv").display().to_string()
+    ));
+    sets2.push(format!(
+        "identification.validation_data={:?}",
+        first.join("validation.csv").display().to_string()
+    ));
+    let csv = identify(&file, &sets2, &second, &mut |_| {}).unwrap();
+    assert!(csv.truth.is_none(), "measured data have no true values");
+    assert_eq!(csv.report["data"], "measured");
+    assert!(csv.report["parameters"][0]["true"].is_null());
+    // same samples, same fit (the CSV holds every value to the last bit; the
+    // times are printed to 1 ns)
+    let (x, y) = (&sim.fit.linear, &csv.fit.linear);
+    for k in 0..x.len() {
+        assert!(
+            (x[k] - y[k]).abs() <= 1e-6 * x[k].abs().max(1e-6),
+            "{}: {} vs {}",
+            sim.names[k],
+            x[k],
+            y[k]
+        );
+    }
+    let a = sim.report["validation_torque_rms"].as_array().unwrap();
+    let b = csv.report["validation_torque_rms"].as_array().unwrap();
+    for (p, q) in a.iter().zip(b) {
+        let (p, q) = (p.as_f64().unwrap(), q.as_f64().unwrap());
+        assert!((p - q).abs() <= 1e-6 * p, "validation RMS {p} vs {q}");
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}

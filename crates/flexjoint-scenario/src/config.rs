@@ -133,12 +133,18 @@ pub struct IdentificationConfig {
     /// the friction model is Coulomb + viscous \[true\].
     #[serde(default = "yes")]
     pub stribeck: bool,
+    /// Excitation samples before this time are discarded as transient, s
+    /// (default: one excitation period for simulated data, 0 for measured
+    /// data).
+    #[serde(default)]
+    pub skip_s: Option<f64>,
     /// Measured excitation data (a trace.csv: columns t, q, theta, tau per
     /// joint) instead of simulating the excitation.
     #[serde(default)]
     pub data: Option<PathBuf>,
     /// Measured validation data (same format) instead of simulating the
-    /// scenario's trajectory.
+    /// scenario's trajectory; samples before `metrics.after_s` are skipped
+    /// in either case.
     #[serde(default)]
     pub validation_data: Option<PathBuf>,
 }
@@ -195,6 +201,7 @@ impl Default for IdentificationConfig {
             decimation: default_decimation(),
             method: FitMethod::default(),
             stribeck: true,
+            skip_s: None,
             data: None,
             validation_data: None,
         }
@@ -215,6 +222,11 @@ impl IdentificationConfig {
             }
         };
         pos("base_frequency_hz", self.base_frequency_hz)?;
+        if let Some(v) = self.skip_s {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("identification.skip_s = {v}: must be >= 0"));
+            }
+        }
         pos("cutoff_hz", self.cutoff_hz)?;
         for (k, v) in [
             ("harmonics", self.harmonics),
