@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use flexjoint_core::{ReferenceSample, Trajectory};
+use flexjoint_core::ReferenceSample;
 use flexjoint_scenario::{build, Scenario};
 
 fn scenarios() -> std::path::PathBuf {
