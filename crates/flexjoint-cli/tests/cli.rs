@@ -675,3 +675,65 @@ fn run_tissue_contact_writes_contact_columns_and_summary() {
         &["tissue_contact.toml", "environment.tissue.damping = -1"],
     );
 }
+
+fn identification_scenario() -> String {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots/rcmm/scenarios/identification.toml");
+    p.display().to_string()
+}
+
+#[test]
+fn identify_bad_settings_exit_2_naming_the_key() {
+    let d = dir("identify-bad");
+    let out = d.join("out");
+    let sc = identification_scenario();
+    let o = out.display().to_string();
+    for (set, needles) in [
+        (
+            "identification.cutoff_hz=80.0",
+            &["identification.cutoff_hz = 80", "Nyquist"][..],
+        ),
+        (
+            "identification.harmonic=3",
+            &["identification.toml", "harmonic"],
+        ),
+        (
+            "identification.hold=[\"q9\"]",
+            &["identification.hold", "q9"],
+        ),
+        ("identification.periods=1", &["identification.periods = 1"]),
+    ] {
+        let r = run(&["identify", &sc, "--out", &o, "--set", set]);
+        assert_input_error(&r, needles);
+    }
+}
+
+#[test]
+fn identify_reports_a_joint_that_never_moves_as_unidentifiable() {
+    let d = dir("identify-hold");
+    let o = d.join("out").display().to_string();
+    let sc = identification_scenario();
+    let r = run(&[
+        "identify",
+        &sc,
+        "--out",
+        &o,
+        "--set",
+        "identification.hold=[\"d3\"]",
+        "--set",
+        "identification.design_iterations=30",
+        "--set",
+        "identification.periods=2",
+        "--set",
+        "identification.base_frequency_hz=0.25",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "stderr: {err}");
+    assert!(
+        err.contains("unidentifiable") && err.contains("d3.viscous"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    // the excitation record is kept
+    assert!(d.join("out/excitation.csv").exists());
+}
