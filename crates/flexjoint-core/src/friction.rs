@@ -163,6 +163,33 @@ impl Stribeck {
     }
 }
 
+/// Checks the settings of a motor-side Coulomb friction
+/// `f_c,i tanh(θ̇_i / v_m,i)` for the joints `names`: one level `f_c ≥ 0`
+/// (N·m) and one smoothing velocity `v_m > 0` (rad/s) per joint. Shared by
+/// the plants that model it.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] for wrong lengths,
+/// [`Error::InvalidParameter`] for a negative level or a smoothing velocity
+/// that is not positive, naming the joint.
+pub fn check_motor_friction(
+    names: &[String],
+    coulomb: &nalgebra::DVector<f64>,
+    smoothing: &nalgebra::DVector<f64>,
+) -> Result<(), Error> {
+    let n = names.len();
+    Error::check_len("motor coulomb friction", n, coulomb.len())?;
+    Error::check_len("motor smoothing velocity", n, smoothing.len())?;
+    for (i, joint) in names.iter().enumerate() {
+        Error::check_non_negative(&format!("joint {joint}: motor coulomb"), coulomb[i])?;
+        Error::check_positive(
+            &format!("joint {joint}: motor smoothing velocity"),
+            smoothing[i],
+        )?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

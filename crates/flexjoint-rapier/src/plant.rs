@@ -421,17 +421,7 @@ impl RapierPlant {
         coulomb: &DVector<f64>,
         smoothing: &DVector<f64>,
     ) -> Result<(), Error> {
-        let n = self.dof();
-        Error::check_len("motor coulomb friction", n, coulomb.len())?;
-        Error::check_len("motor smoothing velocity", n, smoothing.len())?;
-        for i in 0..n {
-            let joint = &self.names[i];
-            Error::check_non_negative(&format!("joint {joint}: motor coulomb"), coulomb[i])?;
-            Error::check_positive(
-                &format!("joint {joint}: motor smoothing velocity"),
-                smoothing[i],
-            )?;
-        }
+        flexjoint_core::check_motor_friction(&self.names, coulomb, smoothing)?;
         self.motor_coulomb.copy_from(coulomb);
         self.motor_smoothing.copy_from(smoothing);
         Ok(())
