@@ -163,7 +163,9 @@ pub fn identify(
             rec.write_csv(&out.join("excitation.csv"), &joints, &prismatic)?;
             if let Some(e) = rec.error.clone() {
                 return Err(IdentError::Runtime(format!(
-                    "excitation run: {e} (record so far in {})",
+                    "excitation run: {e} (record so far in {}); the scenario's [controller] must \
+                     track the designed excitation: tune it, or make the excitation gentler with \
+                     identification.amplitude and identification.max_velocity",
                     out.join("excitation.csv").display()
                 )));
             }
