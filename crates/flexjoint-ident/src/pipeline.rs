@@ -395,7 +395,7 @@ pub fn identify(
     }
 
     if let Some(r) = &id_robot {
-        write_model_file(r, &prior, &truth_robot, scenario.stiffness_scale, out)?;
+        write_model_file(r, &prior, scenario.stiffness_scale, out)?;
     } else if let Some(e) = report["model_error"].as_str() {
         return Err(IdentError::Runtime(format!(
             "{e}; identified.json is written, identified-model.toml is not"
@@ -659,15 +659,15 @@ fn simulate(s: Scenario, dir: &Path, source: &str) -> Result<Simulated, IdentErr
     Ok(Simulated { record: rec, error })
 }
 
-/// Writes `identified-model.toml` and a copy of the URDF next to it.
+/// Writes `identified-model.toml` (the identified robot `r`) and a copy of
+/// the URDF of the prior's robot file next to it.
 fn write_model_file(
     r: &Robot,
     prior: &Robot,
-    truth: &Robot,
     stiffness_scale: f64,
     out: &Path,
 ) -> Result<(), IdentError> {
-    let urdf = urdf_path(&truth.source)?;
+    let urdf = urdf_path(&prior.source)?;
     let urdf_name = urdf
         .file_name()
         .map_or_else(|| PathBuf::from("robot.urdf"), PathBuf::from);
@@ -690,9 +690,7 @@ fn write_model_file(
     let _ = writeln!(t, "name = \"{}-identified\"", r.name);
     let _ = writeln!(t, "urdf = \"{}\"", urdf_name.display());
     let _ = writeln!(t, "gravity = [{:?}, {:?}, {:?}]", g.x, g.y, g.z);
-    for (i, (name, j)) in r.model.joint_names().zip(&r.joints).enumerate() {
-        let _ = prior;
-        let _ = i;
+    for (name, j) in r.model.joint_names().zip(&r.joints) {
         write_joint(&mut t, name, j, stiffness_scale);
     }
     for b in r.model.bodies() {
