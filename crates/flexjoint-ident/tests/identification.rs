@@ -63,7 +63,8 @@ fn exact_samples(robot: &Robot, traj: &dyn Trajectory, h: f64, duration: f64) ->
 fn noise_free_data_recover_the_true_parameters() {
     let robot = rcmm();
     let n = robot.model.dof();
-    // a prior 20 % off in inertia and friction, Stribeck exponents 2x off
+    // a prior 20 % off in inertia (the design model); the Stribeck
+    // exponents start 2x off
     let mut prior = robot.clone();
     prior.model = robot
         .model
@@ -124,7 +125,6 @@ fn noise_free_data_recover_the_true_parameters() {
             "{:?}",
             f.residual_rms
         );
-        let _ = n;
     }
 }
 
