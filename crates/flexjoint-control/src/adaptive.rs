@@ -2,7 +2,7 @@
 //! feed-forward terms, on the base inertial parameters.
 
 use flexjoint_core::{ControlInput, Controller, Error, JointParams, ReferenceSample};
-use flexjoint_model::{gravity, regressor, BaseParameters, Data, Model};
+use flexjoint_model::{base_regressor, gravity, regressor, BaseParameters, Data, Model};
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -382,10 +382,10 @@ impl AdaptiveController {
         for i in 0..n {
             self.r[i] = qd[i] - reference.qd[i] + self.gains.lambda[i] * (q[i] - reference.q[i]);
         }
-        let mut mr = self.inertia_times(q, beta_true)?;
+        let mut mr = self.base_times(q, true, beta_true)?;
         if self.options.adapt_gravity {
             // the regressor with gravity returns M r + G: remove G
-            let g = self.inertia_times_zero(q, beta_true)?;
+            let g = self.base_times(q, false, beta_true)?;
             mr -= g;
         }
         let mut v = 0.5 * self.r.dot(&mr);
@@ -400,46 +400,26 @@ impl AdaptiveController {
         Ok(v)
     }
 
-    fn inertia_times(
+    /// `Y_B(q, 0, 0, a) β` with the acceleration `a = r` (`M r`, plus `G`
+    /// when the regressor carries gravity) or `a = 0` (`G` alone).
+    fn base_times(
         &mut self,
         q: &DVector<f64>,
+        acceleration_r: bool,
         beta: &DVector<f64>,
     ) -> Result<DVector<f64>, Error> {
-        regressor(
+        let a = if acceleration_r { &self.r } else { &self.zero };
+        let y = base_regressor(
             &self.model_reg,
             &mut self.data_reg,
+            &self.base,
             q,
             &self.zero,
             &self.zero,
-            &self.r,
+            a,
         )
         .map_err(|e| Error::Invalid(e.to_string()))?;
-        let mut yb = DMatrix::zeros(self.model.dof(), self.base.len());
-        self.base
-            .select(&self.data_reg, &mut yb)
-            .map_err(|e| Error::Invalid(e.to_string()))?;
-        Ok(yb * beta)
-    }
-
-    fn inertia_times_zero(
-        &mut self,
-        q: &DVector<f64>,
-        beta: &DVector<f64>,
-    ) -> Result<DVector<f64>, Error> {
-        regressor(
-            &self.model_reg,
-            &mut self.data_reg,
-            q,
-            &self.zero,
-            &self.zero,
-            &self.zero,
-        )
-        .map_err(|e| Error::Invalid(e.to_string()))?;
-        let mut yb = DMatrix::zeros(self.model.dof(), self.base.len());
-        self.base
-            .select(&self.data_reg, &mut yb)
-            .map_err(|e| Error::Invalid(e.to_string()))?;
-        Ok(yb * beta)
+        Ok(y * beta)
     }
 
     fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {

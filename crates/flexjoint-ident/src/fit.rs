@@ -120,12 +120,7 @@ pub fn fit(
         (x, f4_fit) = solve(st, s, &weights, &mut f4);
     }
     let r = residual(st, s, &x, &f4_fit);
-    let residual_rms = (0..s.dof())
-        .map(|i| {
-            let (ss, cnt) = joint_sum_sq(st, &r, i);
-            (ss / cnt.max(1) as f64).sqrt()
-        })
-        .collect();
+    let residual_rms = joint_rms(st, &r);
     let std_err = standard_errors(st, s, &x, &f4_fit, &weights, &r, p);
     Ok(Fit {
         linear: x,
@@ -149,6 +144,20 @@ fn joint_sum_sq(st: &Stacked, r: &DVector<f64>, i: usize) -> (f64, usize) {
         }
     }
     (ss, cnt)
+}
+
+/// RMS of a per-row quantity `r` (e.g. a residual) per joint.
+#[must_use]
+pub fn joint_rms(st: &Stacked, r: &DVector<f64>) -> Vec<f64> {
+    let n = st.joint.iter().max().map_or(0, |m| m + 1);
+    (0..n)
+        .map(|i| {
+            let (ss, cnt) = joint_sum_sq(st, r, i);
+            #[allow(clippy::cast_precision_loss)]
+            let m = ss / cnt.max(1) as f64;
+            m.sqrt()
+        })
+        .collect()
 }
 
 /// Residual `y − A(f4) x`.

@@ -15,7 +15,7 @@ use serde_json::{json, Value};
 
 use crate::data::{process, Processing, Record};
 use crate::excitation::{design, DesignOptions, ExcitationBounds};
-use crate::fit::{fit, Fit, STRIBECK_RANGE};
+use crate::fit::{fit, joint_rms, Fit, STRIBECK_RANGE};
 use crate::regression::{Stacked, Structure};
 use crate::IdentError;
 
@@ -234,21 +234,7 @@ pub fn identify(
         let (x, f4) = split(z);
         vst.predict(&structure, &x, &f4)
     });
-    let rms = |p: &DVector<f64>| -> Vec<f64> {
-        (0..n)
-            .map(|i| {
-                let mut ss = 0.0;
-                let mut c = 0usize;
-                for r in (i..vst.rows()).step_by(n) {
-                    ss += (vst.y[r] - p[r]).powi(2);
-                    c += 1;
-                }
-                #[allow(clippy::cast_precision_loss)]
-                let m = ss / c.max(1) as f64;
-                m.sqrt()
-            })
-            .collect()
-    };
+    let rms = |p: &DVector<f64>| joint_rms(&vst, &(&vst.y - p));
 
     // identified model
     let estimate = concat(&result.linear, &result.stribeck);
