@@ -24,8 +24,9 @@ mod common;
 use common::{assert_close_mat, assert_close_vec, is_spd, mdot_fd};
 use flexjoint::model::spatial::{rpy_matrix, RigidInertia};
 use flexjoint::model::{
-    base_regressor, coriolis_matrix, crba, gravity, regressor, rnea, BaseParameters, Body, Data,
-    JointKind, JointLimits, Model,
+    base_regressor, coriolis_matrix, crba, gravity, regressor, regressor_products,
+    regressor_products_and_gravity, rnea, BaseParameters, Body, Data, JointKind, JointLimits,
+    Model, SplitMix64,
 };
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use proptest::prelude::*;
@@ -290,6 +291,42 @@ proptest! {
         let expected = &m * &ar + &c * &vr + &g;
         let scale = m.norm() * ar.norm() + c.norm() * vr.norm() + g.norm();
         assert_close_vec("Y(q, q̇, q̇_r, q̈_r) π", &(&y * &pi), &expected, EXACT_TOL, scale);
+    }
+
+    #[test]
+    fn regressor_products_are_y_pi_and_y_transpose_r(
+        (specs, [q, v, _, vr, ar]) in tree_and_state(),
+        seed in any::<u64>(),
+    ) {
+        let model = build(&specs);
+        let n = model.dof();
+        let mut data = Data::new(&model);
+        // arbitrary (not physically valid) parameters and weights
+        let mut rng = SplitMix64(seed);
+        let pi = DVector::from_fn(10 * n, |_, _| rng.uniform(-2.0, 2.0));
+        let r = DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0));
+        let y = regressor(&model, &mut data, &q, &v, &vr, &ar).unwrap().clone();
+        let mut yt_r = DVector::zeros(10 * n);
+        let y_pi = regressor_products(&model, &mut data, &q, &v, &vr, &ar, &pi, &r, &mut yt_r)
+            .unwrap()
+            .clone();
+        let scale = y.norm() * (pi.norm() + r.norm());
+        assert_close_vec("Y π", &y_pi, &(&y * &pi), EXACT_TOL, scale);
+        assert_close_vec("Yᵀ r", &yt_r, &(y.transpose() * &r), EXACT_TOL, scale);
+
+        // without gravity in the regressor, and the model's own G from the same pass
+        let mut free = model.clone();
+        free.set_gravity(Vector3::zeros());
+        let ys = regressor(&free, &mut data, &q, &v, &vr, &ar).unwrap().clone();
+        let g = gravity(&model, &mut data, &q).unwrap().clone();
+        let (ys_pi, g2) = regressor_products_and_gravity(
+            &model, &mut data, &q, &v, &vr, &ar, &pi, &r, &mut yt_r,
+        )
+        .unwrap();
+        let scale = ys.norm() * (pi.norm() + r.norm()) + g.norm();
+        assert_close_vec("Y_s π", ys_pi, &(&ys * &pi), EXACT_TOL, scale);
+        assert_close_vec("G", g2, &g, EXACT_TOL, scale);
+        assert_close_vec("Y_sᵀ r", &yt_r, &(ys.transpose() * &r), EXACT_TOL, scale);
     }
 
     #[test]

@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use common::{inertial, joint, link, robot};
 use flexjoint::model::{
     base_regressor, coriolis_matrix, crba, forward_kinematics, gravity, kinetic_energy,
-    potential_energy, regressor, rnea, BaseParameters, Data, Model, SplitMix64,
+    potential_energy, regressor, regressor_products, rnea, BaseParameters, Data, Model, SplitMix64,
 };
 use nalgebra::DVector;
 
@@ -214,6 +214,8 @@ fn check_model(model: &Model) {
     let mut v = DVector::zeros(n);
     let mut vr = DVector::zeros(n);
     let mut a = DVector::zeros(n);
+    let pi = model.inertial_parameters();
+    let mut yt_r = DVector::zeros(10 * n);
     // warm-up: one call of each (base_regressor sizes its buffer here)
     rnea(model, &mut data, &q, &v, &a).unwrap();
     crba(model, &mut data, &q).unwrap();
@@ -253,6 +255,14 @@ fn check_model(model: &Model) {
                 "regressor",
                 allocations(|| {
                     sink += regressor(model, &mut data, &q, &v, &vr, &a).unwrap()[(0, 0)]
+                }),
+            ),
+            (
+                "regressor_products",
+                allocations(|| {
+                    sink +=
+                        regressor_products(model, &mut data, &q, &v, &vr, &a, &pi, &vr, &mut yt_r)
+                            .unwrap()[0]
                 }),
             ),
             (

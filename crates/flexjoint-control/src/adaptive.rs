@@ -2,11 +2,13 @@
 //! feed-forward terms, on the base inertial parameters.
 
 use flexjoint_core::{ControlInput, Controller, Error, JointParams, ReferenceSample};
-use flexjoint_model::{base_regressor, gravity, regressor, BaseParameters, Data, Model};
+use flexjoint_model::{
+    base_regressor, regressor_products, regressor_products_and_gravity, BaseParameters, Data, Model,
+};
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::derivatives::{friction_along, TorqueCurve, DEFAULT_FD_STEP};
+use crate::derivatives::{friction_along, SampledTorqueCurve, TorqueCurve, DEFAULT_FD_STEP};
 use crate::gains::check_gains;
 use crate::FrictionCompensation;
 
@@ -24,6 +26,25 @@ pub enum AdaptiveForm {
     /// gravity, friction and state and continuous-time adaptation,
     /// `V = ½ rᵀ (M + N² J) r + ½ π̃ᵀ Γ⁻¹ π̃` has `V̇ = −rᵀ K_d r`.
     Rigid,
+}
+
+/// How the spring winding obtains `τ̇_d, τ̈_d`, the time derivatives of the
+/// reference's link torque (both schemes are central differences of
+/// `rnea` along the reference's Taylor polynomial, see
+/// docs/controllers.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindingDerivatives {
+    /// On the sample grid with the step `T` of the control period, sharing
+    /// evaluations between consecutive samples
+    /// ([`SampledTorqueCurve`]): one RNEA call per control step while the
+    /// reference continues (default).
+    #[default]
+    SampleGrid,
+    /// At each sample independently with the step
+    /// [`AdaptiveOptions::fd_step`] ([`TorqueCurve`]): three RNEA calls per
+    /// control step.
+    Local,
 }
 
 /// Bounds onto which the adapted base parameters are projected after each
@@ -101,7 +122,10 @@ pub struct AdaptiveOptions {
     pub sigma_correction: bool,
     /// Parameter projection (default none).
     pub projection: Projection,
-    /// Step of the directional differences for `τ̇_d, τ̈_d`, s.
+    /// How `τ̇_d, τ̈_d` are computed (default on the sample grid).
+    pub winding_derivatives: WindingDerivatives,
+    /// Step of the directional differences for `τ̇_d, τ̈_d` with
+    /// [`WindingDerivatives::Local`], s.
     pub fd_step: f64,
 }
 
@@ -116,6 +140,7 @@ impl Default for AdaptiveOptions {
             adapt_gravity: false,
             sigma_correction: true,
             projection: Projection::None,
+            winding_derivatives: WindingDerivatives::SampleGrid,
             fd_step: DEFAULT_FD_STEP,
         }
     }
@@ -155,7 +180,11 @@ impl AdaptiveOptions {
 /// paper prescribes. The velocities are the observer's; no acceleration
 /// is measured (`q̈_r` uses `q̂̇` only). The terms `K⁻¹ τ_d` (spring winding),
 /// `B θ̂̇` are options ([`AdaptiveOptions`]); [`AdaptiveOptions::paper`] drops
-/// them. `Y_s π̂` and `Y_sᵀ r` come from one regressor evaluation per step.
+/// them. `Y_s π̂` and `Y_sᵀ r` come from one `O(n)` recursion per step
+/// ([`flexjoint_model::regressor_products`], with `β̂` placed on the base
+/// columns of a standard parameter vector, so that `Y π' = Y_B β̂`), without
+/// forming the regressor. The winding's `τ̇_d, τ̈_d` are differences on the
+/// sample grid ([`WindingDerivatives`]): one RNEA per step.
 ///
 /// **Lyapunov function** (10) with the parameter error `π̃ = π̂ − π`:
 /// `V = ½ rᵀ M r + ½ π̃ᵀ Γ⁻¹ π̃` (rigid form: `M + N² J`), see
@@ -195,7 +224,14 @@ pub struct AdaptiveController {
     g_yt_r: DVector<f64>,
     zero: DVector<f64>,
     pi_err: DVector<f64>,
+    /// π̂ scattered onto the base columns of a standard parameter vector.
+    pi_std: DVector<f64>,
+    /// `Y_sᵀ r` over all standard columns.
+    yt_r_std: DVector<f64>,
+    /// The nominal `Ĝ(q̂)` of the feed-forward.
+    g_ff: DVector<f64>,
     curve: TorqueCurve,
+    sampled: SampledTorqueCurve,
 }
 
 impl AdaptiveController {
@@ -271,6 +307,7 @@ impl AdaptiveController {
         let data_reg = Data::new(&model_reg);
         Ok(Self {
             curve: TorqueCurve::new(n, options.fd_step),
+            sampled: SampledTorqueCurve::new(n),
             model,
             data,
             model_reg,
@@ -294,6 +331,9 @@ impl AdaptiveController {
             g_yt_r: DVector::zeros(p),
             zero: DVector::zeros(n),
             pi_err: DVector::zeros(p),
+            pi_std: DVector::zeros(10 * n),
+            yt_r_std: DVector::zeros(10 * n),
+            g_ff: DVector::zeros(n),
         })
     }
 
@@ -427,42 +467,86 @@ impl AdaptiveController {
         let est = input.estimate;
         let rf = input.reference;
         let (q, qd) = (&est.q, &est.qd);
-        let lambda = &self.gains.lambda;
-        for i in 0..n {
-            let e = q[i] - rf.q[i];
-            let ed = qd[i] - rf.qd[i];
-            self.qr_d[i] = rf.qd[i] - lambda[i] * e;
-            self.qr_dd[i] = rf.qdd[i] - lambda[i] * ed;
-            self.r[i] = ed + lambda[i] * e;
-        }
-        let y = regressor(
-            &self.model_reg,
-            &mut self.data_reg,
-            q,
-            qd,
-            &self.qr_d,
-            &self.qr_dd,
-        )
-        .ok()?;
-        // Y_s π̂ and Y_sᵀ r straight from the base columns of the full
-        // regressor (no copy into a Y_B buffer)
-        self.y_pi.fill(0.0);
-        for (c, &col) in self.base.columns().iter().enumerate() {
-            let yc = y.column(col);
-            let p = self.pi_hat[c];
-            let mut acc = 0.0;
+        {
+            let (lambda, qs, qds) = (self.gains.lambda.as_slice(), q.as_slice(), qd.as_slice());
+            let (rq, rqd, rqdd) = (rf.q.as_slice(), rf.qd.as_slice(), rf.qdd.as_slice());
+            let (qr_d, qr_dd, r) = (
+                self.qr_d.as_mut_slice(),
+                self.qr_dd.as_mut_slice(),
+                self.r.as_mut_slice(),
+            );
             for i in 0..n {
-                self.y_pi[i] += yc[i] * p;
-                acc += yc[i] * self.r[i];
+                let e = qs[i] - rq[i];
+                let ed = qds[i] - rqd[i];
+                qr_d[i] = rqd[i] - lambda[i] * e;
+                qr_dd[i] = rqdd[i] - lambda[i] * ed;
+                r[i] = ed + lambda[i] * e;
             }
-            self.yt_r[c] = acc;
+        }
+        // Y_s π̂ = Y_B β̂ = Y π' with β̂ in the base columns of π', and
+        // Y_Bᵀ r = (Y_sᵀ r) on those columns, both without forming Y; the
+        // nominal gravity from the same kinematics when it is fed forward
+        let columns = self.base.columns();
+        {
+            let (pi_std, pi_hat) = (self.pi_std.as_mut_slice(), self.pi_hat.as_slice());
+            for (c, &col) in columns.iter().enumerate() {
+                pi_std[col] = pi_hat[c];
+            }
+        }
+        let grav = self.options.gravity_feedforward && !self.options.adapt_gravity;
+        if grav {
+            let (y_pi, g) = regressor_products_and_gravity(
+                &self.model,
+                &mut self.data,
+                q,
+                qd,
+                &self.qr_d,
+                &self.qr_dd,
+                &self.pi_std,
+                &self.r,
+                &mut self.yt_r_std,
+            )
+            .ok()?;
+            self.y_pi.copy_from(y_pi);
+            self.g_ff.copy_from(g);
+        } else {
+            let y_pi = regressor_products(
+                &self.model_reg,
+                &mut self.data_reg,
+                q,
+                qd,
+                &self.qr_d,
+                &self.qr_dd,
+                &self.pi_std,
+                &self.r,
+                &mut self.yt_r_std,
+            )
+            .ok()?;
+            self.y_pi.copy_from(y_pi);
+        }
+        {
+            let (yt_r, yt_r_std) = (self.yt_r.as_mut_slice(), self.yt_r_std.as_slice());
+            for (c, &col) in columns.iter().enumerate() {
+                yt_r[c] = yt_r_std[col];
+            }
         }
 
         let flexible = self.options.form == AdaptiveForm::Flexible;
         let wind = flexible && self.options.deflection_feedforward;
         if wind {
-            self.curve
-                .evaluate(
+            match self.options.winding_derivatives {
+                WindingDerivatives::SampleGrid => self.sampled.evaluate(
+                    &self.model,
+                    &mut self.data,
+                    input.t,
+                    input.dt,
+                    &rf.q,
+                    &rf.qd,
+                    &rf.qdd,
+                    &rf.q3,
+                    &rf.q4,
+                ),
+                WindingDerivatives::Local => self.curve.evaluate(
                     &self.model,
                     &mut self.data,
                     &rf.q,
@@ -470,57 +554,88 @@ impl AdaptiveController {
                     &rf.qdd,
                     &rf.q3,
                     &rf.q4,
-                )
-                .ok()?;
+                ),
+            }
+            .ok()?;
         }
-        let grav = self.options.gravity_feedforward && !self.options.adapt_gravity;
-        if grav {
-            // into data.gravity(); the curve above used data.tau only
-            gravity(&self.model, &mut self.data, q).ok()?;
-        }
+        let (d1, d2) = match self.options.winding_derivatives {
+            WindingDerivatives::SampleGrid => (self.sampled.first(), self.sampled.second()),
+            WindingDerivatives::Local => (self.curve.first(), self.curve.second()),
+        };
+        let (d1, d2) = (d1.as_slice(), d2.as_slice());
+        let (y_pi, r, g_ff, k_inv) = (
+            self.y_pi.as_slice(),
+            self.r.as_slice(),
+            self.g_ff.as_slice(),
+            self.k_inv.as_slice(),
+        );
+        let (kd, kv, qr_dd) = (
+            self.gains.kd.as_slice(),
+            self.gains.kv.as_slice(),
+            self.qr_dd.as_slice(),
+        );
+        let qds = qd.as_slice();
+        let (rqd, rqdd, rq3) = (rf.qd.as_slice(), rf.qdd.as_slice(), rf.q3.as_slice());
+        let (thetad, sigma) = (est.thetad.as_slice(), est.sigma.as_slice());
+        let out = tau.as_mut_slice();
         for (i, j) in self.joints.iter().enumerate() {
             let nn = j.gear_ratio;
-            let mut link = self.y_pi[i] - self.gains.kd[i] * self.r[i];
+            let mut link = y_pi[i] - kd[i] * r[i];
             if grav {
-                link += self.data.gravity()[i];
+                link += g_ff[i];
             }
+            // friction along the reference, with its derivatives when winding
+            let along = match (self.options.friction, wind) {
+                (FrictionCompensation::None, _) => (0.0, 0.0, 0.0),
+                (_, true) => friction_along(&j.friction, rqd[i], rqdd[i], rq3[i]),
+                (FrictionCompensation::Reference, false) => (j.friction.force(rqd[i]), 0.0, 0.0),
+                (FrictionCompensation::State, false) => (0.0, 0.0, 0.0),
+            };
             link += match self.options.friction {
-                FrictionCompensation::State => j.friction.force(qd[i]),
-                FrictionCompensation::Reference => j.friction.force(rf.qd[i]),
+                FrictionCompensation::State => j.friction.force(qds[i]),
+                FrictionCompensation::Reference => along.0,
                 FrictionCompensation::None => 0.0,
             };
             let (dtau_d, ddtau_d) = if wind {
-                let (_, f1, f2) = if self.options.friction == FrictionCompensation::None {
-                    (0.0, 0.0, 0.0)
-                } else {
-                    friction_along(&j.friction, rf.qd[i], rf.qdd[i], rf.q3[i])
-                };
-                (self.curve.first()[i] + f1, self.curve.second()[i] + f2)
+                (d1[i] + along.1, d2[i] + along.2)
             } else {
                 (0.0, 0.0)
             };
-            let acc = if flexible { rf.qdd[i] } else { self.qr_dd[i] };
-            let mut u = link / nn + nn * j.motor_inertia * (acc + self.k_inv[i] * ddtau_d)
-                - self.gains.kv[i] * (est.thetad[i] - nn * qd[i] - nn * self.k_inv[i] * dtau_d);
+            let acc = if flexible { rqdd[i] } else { qr_dd[i] };
+            let mut u = link / nn + nn * j.motor_inertia * (acc + k_inv[i] * ddtau_d)
+                - kv[i] * (thetad[i] - nn * qds[i] - nn * k_inv[i] * dtau_d);
             if self.options.motor_damping_compensation {
-                u += j.motor_damping * est.thetad[i];
+                u += j.motor_damping * thetad[i];
             }
             if self.options.sigma_correction {
-                u -= est.sigma[i];
+                u -= sigma[i];
             }
-            tau[i] = u;
+            out[i] = u;
         }
 
         // adaptation (8), explicit Euler over the period, then projection
         match &self.gamma_diag {
-            Some(d) => self
-                .g_yt_r
-                .zip_zip_apply(d, &self.yt_r, |g, d, y| *g = d * y),
+            Some(d) => {
+                let (g, d, y) = (
+                    self.g_yt_r.as_mut_slice(),
+                    d.as_slice(),
+                    self.yt_r.as_slice(),
+                );
+                for k in 0..g.len() {
+                    g[k] = d[k] * y[k];
+                }
+            }
             None => self.g_yt_r.gemv(1.0, &self.gains.gamma, &self.yt_r, 0.0),
         }
-        for k in 0..self.pi_hat.len() {
-            let p = self.pi_hat[k] - input.dt * self.g_yt_r[k];
-            self.pi_hat[k] = p.clamp(self.lower[k], self.upper[k]);
+        let (pi_hat, g, lower, upper) = (
+            self.pi_hat.as_mut_slice(),
+            self.g_yt_r.as_slice(),
+            self.lower.as_slice(),
+            self.upper.as_slice(),
+        );
+        for k in 0..pi_hat.len() {
+            let p = pi_hat[k] - input.dt * g[k];
+            pi_hat[k] = p.clamp(lower[k], upper[k]);
         }
         Some(())
     }
@@ -635,6 +750,7 @@ impl Controller for AdaptiveController {
 
     fn reset(&mut self) {
         self.pi_hat.copy_from(&self.pi0);
+        self.sampled.reset();
     }
 
     fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {

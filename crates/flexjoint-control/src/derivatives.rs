@@ -101,12 +101,8 @@ impl TorqueCurve {
         q3: &DVector<f64>,
         q4: &DVector<f64>,
     ) -> Result<(), ModelError> {
-        let (s2, s3, s4) = (s * s / 2.0, s * s * s / 6.0, s * s * s * s / 24.0);
-        for i in 0..q.len() {
-            self.qs[i] = q[i] + s * qd[i] + s2 * qdd[i] + s3 * q3[i] + s4 * q4[i];
-            self.vs[i] = qd[i] + s * qdd[i] + s2 * q3[i] + s3 * q4[i];
-            self.acc[i] = qdd[i] + s * q3[i] + s2 * q4[i];
-        }
+        let point = Taylor { q, qd, qdd, q3, q4 };
+        point.at(s, &mut self.qs, &mut self.vs, &mut self.acc);
         rnea(model, data, &self.qs, &self.vs, &self.acc)?;
         Ok(())
     }
@@ -167,6 +163,238 @@ impl TorqueCurve {
     }
 }
 
+/// The Taylor polynomial of a motion at one instant, from its derivatives
+/// `q … q⁽⁴⁾` (see [`TorqueCurve`]).
+struct Taylor<'a> {
+    q: &'a DVector<f64>,
+    qd: &'a DVector<f64>,
+    qdd: &'a DVector<f64>,
+    q3: &'a DVector<f64>,
+    q4: &'a DVector<f64>,
+}
+
+impl Taylor<'_> {
+    /// `q(s), q̇(s), q̈(s)` of the polynomial at the time offset `s`.
+    fn at(&self, s: f64, qs: &mut DVector<f64>, vs: &mut DVector<f64>, acc: &mut DVector<f64>) {
+        let (s2, s3, s4) = (s * s / 2.0, s * s * s / 6.0, s * s * s * s / 24.0);
+        let (q, qd, qdd) = (self.q.as_slice(), self.qd.as_slice(), self.qdd.as_slice());
+        let (q3, q4) = (self.q3.as_slice(), self.q4.as_slice());
+        let (qs, vs, acc) = (qs.as_mut_slice(), vs.as_mut_slice(), acc.as_mut_slice());
+        for i in 0..q.len() {
+            qs[i] = q[i] + s * qd[i] + s2 * qdd[i] + s3 * q3[i] + s4 * q4[i];
+            vs[i] = qd[i] + s * qdd[i] + s2 * q3[i] + s3 * q4[i];
+            acc[i] = qdd[i] + s * q3[i] + s2 * q4[i];
+        }
+    }
+}
+
+/// Relative tolerance of [`SampledTorqueCurve`]'s continuation test.
+pub const CONTINUATION_TOLERANCE: f64 = 1e-3;
+
+/// `τ, τ̇, τ̈` of the rigid-body torque along a reference that arrives one
+/// sample per control period `T`, with central differences on the sample
+/// grid that share their evaluations between consecutive samples.
+///
+/// ```text
+/// τ̇_k ≈ (τ_{k+1} − τ_{k−1}) / 2T,     τ̈_k ≈ (τ_{k+1} − 2 τ_k + τ_{k−1}) / T²
+/// ```
+///
+/// `τ_{k+1}` is the RNEA of the reference's Taylor polynomial at `t_k`
+/// evaluated at `s = T` (as in [`TorqueCurve`], from `q … q⁽⁴⁾` of the
+/// sample), and `τ_k`, `τ_{k−1}` are the values of the two previous
+/// samples. While the reference continues, each sample costs **one** RNEA
+/// call instead of three. A sample continues the previous one when its
+/// time is `t_{k−1} + T` with the same `T` (to 1e−6 T) and its `q, q̇, q̈`
+/// agree with the previous sample's Taylor prediction at `s = T` to
+/// [`CONTINUATION_TOLERANCE`] `· max(1, ‖x‖∞)` per derivative (SI units);
+/// any other sample (the first, a jump of the reference, a change of `T`,
+/// a repeated time) restarts with the three evaluations of
+/// [`TorqueCurve::evaluate`] at the step `h = T`.
+///
+/// **Accuracy.** The stencil is that of [`TorqueCurve`] with `h = T`:
+/// truncation `T² τ⁽³⁾/6` and `T² τ⁽⁴⁾/12` (relative `(ω T)²/6` for a motion
+/// of angular frequency ω, 1.8e−7 for the RCMM reference at 1 kHz). The
+/// predicted values differ from the torque at the next sample by the Taylor
+/// remainder `O(T⁵ q⁽⁵⁾)`; as every value on the grid carries the
+/// remainder of the same prediction, the differences cancel it to
+/// `O(T⁵)` in `τ̇` and `O(T³)` in `τ̈` for a smooth reference (tested in
+/// `tests/sampled_curve.rs` against the local stencil). On the first sample
+/// after a restart the mixed stencil carries up to `T q⁽⁵⁾ ‖∂τ/∂q̈‖ / 6`.
+#[derive(Debug, Clone)]
+pub struct SampledTorqueCurve {
+    qs: DVector<f64>,
+    vs: DVector<f64>,
+    acc: DVector<f64>,
+    /// Predicted `q, q̇, q̈` of the next sample.
+    next_q: DVector<f64>,
+    next_qd: DVector<f64>,
+    next_qdd: DVector<f64>,
+    /// `τ_{k−1}, τ_k, τ_{k+1}` of the last evaluation.
+    prev: DVector<f64>,
+    value: DVector<f64>,
+    next: DVector<f64>,
+    first: DVector<f64>,
+    second: DVector<f64>,
+    /// `(t_k, T)` of the last evaluation.
+    last: Option<(f64, f64)>,
+    restarts: u64,
+    evaluations: u64,
+}
+
+impl SampledTorqueCurve {
+    /// An evaluator for `dof` joints, with no history.
+    #[must_use]
+    pub fn new(dof: usize) -> Self {
+        let z = || DVector::zeros(dof);
+        Self {
+            qs: z(),
+            vs: z(),
+            acc: z(),
+            next_q: z(),
+            next_qd: z(),
+            next_qdd: z(),
+            prev: z(),
+            value: z(),
+            next: z(),
+            first: z(),
+            second: z(),
+            last: None,
+            restarts: 0,
+            evaluations: 0,
+        }
+    }
+
+    /// Forgets the history: the next sample restarts.
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+
+    /// `τ_k` of the last evaluation.
+    #[must_use]
+    pub fn value(&self) -> &DVector<f64> {
+        &self.value
+    }
+
+    /// `τ̇_k` of the last evaluation.
+    #[must_use]
+    pub fn first(&self) -> &DVector<f64> {
+        &self.first
+    }
+
+    /// `τ̈_k` of the last evaluation.
+    #[must_use]
+    pub fn second(&self) -> &DVector<f64> {
+        &self.second
+    }
+
+    /// Samples evaluated, and of those the restarts (three RNEA calls each;
+    /// the others cost one).
+    #[must_use]
+    pub fn counts(&self) -> (u64, u64) {
+        (self.evaluations, self.restarts)
+    }
+
+    fn continues(&self, t: f64, dt: f64, point: &Taylor<'_>) -> bool {
+        let Some((t0, dt0)) = self.last else {
+            return false;
+        };
+        if dt != dt0 || (t - (t0 + dt0)).abs() > 1e-6 * dt {
+            return false;
+        }
+        let close = |pred: &DVector<f64>, actual: &DVector<f64>| {
+            let (p, a) = (pred.as_slice(), actual.as_slice());
+            let mut scale = 1.0_f64;
+            let mut worst = 0.0_f64;
+            for i in 0..a.len() {
+                scale = scale.max(a[i].abs());
+                worst = worst.max((p[i] - a[i]).abs());
+            }
+            worst <= CONTINUATION_TOLERANCE * scale
+        };
+        close(&self.next_q, point.q)
+            && close(&self.next_qd, point.qd)
+            && close(&self.next_qdd, point.qdd)
+    }
+
+    /// `τ_k, τ̇_k, τ̈_k` for the sample at `t` (s) of a reference arriving
+    /// every `dt` (s), from its derivatives `q … q⁽⁴⁾`.
+    ///
+    /// # Errors
+    /// [`ModelError::DimensionMismatch`] for wrongly sized inputs;
+    /// [`ModelError::Invalid`] for a non-positive or non-finite `dt`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn evaluate(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        t: f64,
+        dt: f64,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        qdd: &DVector<f64>,
+        q3: &DVector<f64>,
+        q4: &DVector<f64>,
+    ) -> Result<(), ModelError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(ModelError::Invalid {
+                path: "<control input>".to_owned(),
+                element: "dt".to_owned(),
+                message: format!("control period {dt} s: must be positive and finite"),
+            });
+        }
+        let point = Taylor { q, qd, qdd, q3, q4 };
+        let n = model.dof();
+        for (name, x) in [
+            ("q", q),
+            ("q_dot", qd),
+            ("q_ddot", qdd),
+            ("q3", q3),
+            ("q4", q4),
+        ] {
+            if x.len() != n {
+                return Err(ModelError::DimensionMismatch {
+                    what: name,
+                    expected: n,
+                    got: x.len(),
+                });
+            }
+        }
+        if self.continues(t, dt, &point) {
+            // τ_{k−1} ← τ_k ← τ_{k+1} of the previous sample
+            std::mem::swap(&mut self.prev, &mut self.value);
+            std::mem::swap(&mut self.value, &mut self.next);
+        } else {
+            self.restarts += 1;
+            point.at(-dt, &mut self.qs, &mut self.vs, &mut self.acc);
+            self.prev
+                .copy_from(rnea(model, data, &self.qs, &self.vs, &self.acc)?);
+            self.value.copy_from(rnea(model, data, q, qd, qdd)?);
+        }
+        self.evaluations += 1;
+        point.at(dt, &mut self.next_q, &mut self.next_qd, &mut self.next_qdd);
+        self.next.copy_from(rnea(
+            model,
+            data,
+            &self.next_q,
+            &self.next_qd,
+            &self.next_qdd,
+        )?);
+        let (next, value, prev) = (
+            self.next.as_slice(),
+            self.value.as_slice(),
+            self.prev.as_slice(),
+        );
+        let (first, second) = (self.first.as_mut_slice(), self.second.as_mut_slice());
+        let (half, inv2) = (0.5 / dt, 1.0 / (dt * dt));
+        for i in 0..n {
+            first[i] = (next[i] - prev[i]) * half;
+            second[i] = (next[i] - 2.0 * value[i] + prev[i]) * inv2;
+        }
+        self.last = Some((t, dt));
+        Ok(())
+    }
+}
+
 /// Second derivative `F''(v)` of the friction law of paper eq. (2) with the
 /// regularised sign: with `L(v) = f1 + f2 e^(−f4|v|)` and `s(v) = tanh(v/v_s)`,
 /// `F = L s + f3 v` and `F'' = L'' s + 2 L' s' + L s''`, where
@@ -193,19 +421,44 @@ pub fn friction_second_derivative(f: &Stribeck, v: f64) -> f64 {
     dd_level * s + 2.0 * d_level * ds + level * dds
 }
 
+/// `F(v)`, `F'(v)` and `F''(v)` of the friction law of paper eq. (2) in one
+/// pass (one exponential, one `tanh`), with the conventions of
+/// [`Stribeck::force`], [`Stribeck::derivative`] and
+/// [`friction_second_derivative`].
+#[must_use]
+pub fn friction_derivatives(f: &Stribeck, v: f64) -> (f64, f64, f64) {
+    if f.is_zero() {
+        return (0.0, 0.0, 0.0);
+    }
+    let e = (-f.stribeck * v.abs()).exp();
+    let level = f.coulomb + f.stiction * e;
+    let d_level = -f.stribeck * f.stiction * e * v.signum();
+    let s = f.smooth_sign(v);
+    let (ds, dds) = if f.smoothing_velocity > 0.0 {
+        let vs = f.smoothing_velocity;
+        ((1.0 - s * s) / vs, -2.0 * s * (1.0 - s * s) / (vs * vs))
+    } else {
+        (0.0, 0.0)
+    };
+    let second = if v == 0.0 {
+        0.0
+    } else {
+        let dd_level = f.stribeck * f.stribeck * f.stiction * e;
+        dd_level * s + 2.0 * d_level * ds + level * dds
+    };
+    (
+        level * s + f.viscous * v,
+        level * ds + d_level * s + f.viscous,
+        second,
+    )
+}
+
 /// Friction along a motion with velocity `v`, acceleration `a` and jerk `j`:
 /// `(F(v), dF/dt = F'(v) a, d²F/dt² = F''(v) a² + F'(v) j)`.
 #[must_use]
 pub fn friction_along(f: &Stribeck, v: f64, a: f64, j: f64) -> (f64, f64, f64) {
-    if f.is_zero() {
-        return (0.0, 0.0, 0.0);
-    }
-    let d1 = f.derivative(v);
-    (
-        f.force(v),
-        d1 * a,
-        friction_second_derivative(f, v) * a * a + d1 * j,
-    )
+    let (f0, d1, d2) = friction_derivatives(f, v);
+    (f0, d1 * a, d2 * a * a + d1 * j)
 }
 
 #[cfg(test)]
@@ -223,6 +476,16 @@ mod tests {
                 (fd - d).abs() < 1e-4 * d.abs().max(1.0),
                 "v={v}: {fd} vs {d}"
             );
+        }
+        for &v in &[-0.4, -3e-3, 0.0, 2e-3, 0.3] {
+            let (f0, d1, d2) = friction_derivatives(&f, v);
+            assert!((f0 - f.force(v)).abs() < 1e-13 * f0.abs().max(1.0), "v={v}");
+            assert!(
+                (d1 - f.derivative(v)).abs() < 1e-12 * d1.abs().max(1.0),
+                "v={v}"
+            );
+            let d = friction_second_derivative(&f, v);
+            assert!((d2 - d).abs() < 1e-12 * d.abs().max(1.0), "v={v}");
         }
         let (f0, f1, f2) = friction_along(&f, 0.2, 1.5, -0.7);
         assert!((f0 - f.force(0.2)).abs() < 1e-15);

@@ -27,8 +27,14 @@ mod open_loop;
 mod pd;
 mod singular_perturbation;
 
-pub use adaptive::{AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, Projection};
-pub use derivatives::{friction_along, friction_second_derivative, TorqueCurve, DEFAULT_FD_STEP};
+pub use adaptive::{
+    AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, Projection,
+    WindingDerivatives,
+};
+pub use derivatives::{
+    friction_along, friction_derivatives, friction_second_derivative, SampledTorqueCurve,
+    TorqueCurve, CONTINUATION_TOLERANCE, DEFAULT_FD_STEP,
+};
 pub use exact::{ExactGains, ExactOptions, ExactTracking, FrictionCompensation};
 pub use open_loop::{ModelFeedforward, TorqueProfile};
 pub use pd::{PdGravity, PdMode};

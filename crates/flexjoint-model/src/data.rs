@@ -54,6 +54,9 @@ pub(crate) struct BodyState {
     pub(crate) f: Force,
     /// `Ṡ_i = v_i × S_i`.
     pub(crate) sdot: Motion,
+    /// `Σ_j S_j r_j` over the body and its ancestors, for
+    /// [`regressor_products`](crate::regressor_products).
+    pub(crate) wr: Motion,
 }
 
 /// The 6×6 matrix `B = Σ v_i ×* I_i` of the Coriolis matrix in 3×3 blocks.

@@ -15,6 +15,7 @@
 //! | [`coriolis_matrix`] | `C(q, q̇)` with `Ṁ − 2C` skew-symmetric |
 //! | [`regressor`] | `Y(q, q̇, q̇_r, q̈_r)` with `Y π = M q̈_r + C q̇_r + G` |
 //! | [`base_regressor`] | `Y_B` with `Y_B β = Y π`, see [`BaseParameters`] |
+//! | [`regressor_products`] | `Y π` and `Yᵀ r` in `O(n)`, without forming `Y` (adaptive laws) |
 //! | [`kinetic_energy`], [`potential_energy`] | `T`, `U` with `G = ∂U/∂q` |
 //!
 //! [`Robot`] reads a robot file (URDF + flexible-joint data per joint).
@@ -42,6 +43,6 @@ pub use data::Data;
 pub use error::ModelError;
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
 pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
-pub use regressor::regressor;
+pub use regressor::{regressor, regressor_products, regressor_products_and_gravity};
 pub use rnea::{gravity, rnea};
 pub use robot::{describe_toml_error, Robot};

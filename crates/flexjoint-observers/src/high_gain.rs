@@ -294,66 +294,91 @@ impl HighGain {
         if mass_matrix_and_bias(&self.model, &mut self.data, &self.est.q, &self.est.qd).is_err() {
             return;
         }
+        let n = self.joints.len();
         self.a.copy_from(self.data.mass_matrix());
-        let bias = self.data.tau();
-        // prediction of the velocities
-        for (i, jp) in self.joints.iter().enumerate() {
-            let v = self.est.qd[i];
-            let (f, slope) = force_and_slope(&jp.friction, v);
-            let mut r = -bias[i] - f;
-            let mut d = slope.max(0.0);
-            match jp.transmission {
-                Transmission::Elastic { stiffness } => {
-                    let nn = jp.gear_ratio;
-                    let tk = stiffness * (self.est.theta[i] / nn - self.est.q[i]);
-                    r += tk;
-                    let j = jp.motor_inertia;
-                    let acc = (tau[i] + self.est.sigma[i] - tk / nn) / j;
-                    self.motor_pred[i] =
-                        (self.est.thetad[i] + h * acc) / (1.0 + h * jp.motor_damping / j);
-                    self.reflected[i] = j;
+        // plain slices in the per-joint loops (the matrix column-major)
+        let bias = self.data.tau().as_slice();
+        let a = self.a.as_mut_slice();
+        let rhs = self.rhs.as_mut_slice();
+        let tau = tau.as_slice();
+        let est = &mut self.est;
+        {
+            let (q, qd, theta, thetad, sigma) = (
+                est.q.as_slice(),
+                est.qd.as_slice(),
+                est.theta.as_slice(),
+                est.thetad.as_slice(),
+                est.sigma.as_slice(),
+            );
+            // prediction of the velocities
+            for (i, jp) in self.joints.iter().enumerate() {
+                let v = qd[i];
+                let (f, slope) = force_and_slope(&jp.friction, v);
+                let mut r = -bias[i] - f;
+                let mut d = slope.max(0.0);
+                let ii = i + i * n;
+                match jp.transmission {
+                    Transmission::Elastic { stiffness } => {
+                        let nn = jp.gear_ratio;
+                        let tk = stiffness * (theta[i] / nn - q[i]);
+                        r += tk;
+                        let j = jp.motor_inertia;
+                        let acc = (tau[i] + sigma[i] - tk / nn) / j;
+                        self.motor_pred[i] =
+                            (thetad[i] + h * acc) / (1.0 + h * jp.motor_damping / j);
+                        self.reflected[i] = j;
+                    }
+                    Transmission::Rigid => {
+                        let nn = jp.gear_ratio;
+                        a[ii] += nn * nn * jp.motor_inertia;
+                        self.reflected[i] = a[ii] / nn;
+                        r += nn * (tau[i] + sigma[i]);
+                        d += nn * nn * jp.motor_damping;
+                        // the damping is implicit: its explicit part is −D v, added back below
+                        r -= nn * nn * jp.motor_damping * v;
+                    }
                 }
-                Transmission::Rigid => {
-                    let nn = jp.gear_ratio;
-                    self.a[(i, i)] += nn * nn * jp.motor_inertia;
-                    self.reflected[i] = self.a[(i, i)] / nn;
-                    r += nn * (tau[i] + self.est.sigma[i]);
-                    d += nn * nn * jp.motor_damping;
-                    // the damping is implicit: its explicit part is −D v, added back below
-                    r -= nn * nn * jp.motor_damping * v;
-                }
+                a[ii] += h * d;
+                rhs[i] = h * r;
             }
-            self.a[(i, i)] += h * d;
-            self.rhs[i] = h * r;
         }
         if !ldlt_solve_in_place(&mut self.a, &mut self.rhs) {
             return;
         }
+        let rhs = self.rhs.as_slice();
+        let (yq, ytheta) = (y.q.as_slice(), y.theta.as_slice());
+        let (q, qd, theta, thetad, sigma) = (
+            est.q.as_mut_slice(),
+            est.qd.as_mut_slice(),
+            est.theta.as_mut_slice(),
+            est.thetad.as_mut_slice(),
+            est.sigma.as_mut_slice(),
+        );
         // prediction of the positions with the new velocities, then the
         // correction with the innovation of the predicted positions
         for (i, jp) in self.joints.iter().enumerate() {
-            let qd_pred = self.est.qd[i] + self.rhs[i];
-            let q_pred = self.est.q[i] + h * qd_pred;
-            let e1 = y.q[i] - q_pred;
+            let qd_pred = qd[i] + rhs[i];
+            let q_pred = q[i] + h * qd_pred;
+            let e1 = yq[i] - q_pred;
             let l = self.link[i];
-            self.est.q[i] = q_pred + h * l.c1 * e1;
-            self.est.qd[i] = qd_pred + h * l.c2 * e1;
+            q[i] = q_pred + h * l.c1 * e1;
+            qd[i] = qd_pred + h * l.c2 * e1;
             if jp.is_elastic() {
                 let thd_pred = self.motor_pred[i];
-                let th_pred = self.est.theta[i] + h * thd_pred;
-                let e3 = y.theta[i] - th_pred;
+                let th_pred = theta[i] + h * thd_pred;
+                let e3 = ytheta[i] - th_pred;
                 let c = self.motor[i];
-                self.est.theta[i] = th_pred + h * c.c1 * e3;
-                self.est.thetad[i] = thd_pred + h * c.c2 * e3;
+                theta[i] = th_pred + h * c.c1 * e3;
+                thetad[i] = thd_pred + h * c.c2 * e3;
                 if self.extended {
-                    self.est.sigma[i] += h * c.c3 * self.reflected[i] * e3;
+                    sigma[i] += h * c.c3 * self.reflected[i] * e3;
                 }
             } else {
                 if self.extended {
-                    self.est.sigma[i] += h * l.c3 * self.reflected[i] * e1;
+                    sigma[i] += h * l.c3 * self.reflected[i] * e1;
                 }
-                self.est.theta[i] = jp.gear_ratio * self.est.q[i];
-                self.est.thetad[i] = jp.gear_ratio * self.est.qd[i];
+                theta[i] = jp.gear_ratio * q[i];
+                thetad[i] = jp.gear_ratio * qd[i];
             }
         }
     }

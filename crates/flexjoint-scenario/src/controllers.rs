@@ -5,7 +5,7 @@
 use flexjoint_control::{
     AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, CompositeGains,
     CompositeOptions, ExactGains, ExactOptions, ExactTracking, FrictionCompensation, Projection,
-    SingularPerturbation, DEFAULT_FD_STEP,
+    SingularPerturbation, WindingDerivatives, DEFAULT_FD_STEP,
 };
 use flexjoint_core::Controller;
 use flexjoint_model::Robot;
@@ -96,7 +96,11 @@ pub struct AdaptiveConfig {
     /// Parameter projection (default none).
     #[serde(default)]
     pub projection: Option<ProjectionConfig>,
-    /// Directional-difference step, s.
+    /// `τ̇_d, τ̈_d` of the winding: `"sample_grid"` (default, one RNEA per
+    /// step) or `"local"` (three, with `fd_step`).
+    #[serde(default)]
+    pub winding_derivatives: WindingDerivatives,
+    /// Directional-difference step, s (`winding_derivatives = "local"`).
     #[serde(default = "fd_step")]
     pub fd_step: f64,
 }
@@ -236,6 +240,7 @@ pub fn adaptive(
         adapt_gravity: c.adapt_gravity,
         sigma_correction: c.sigma_correction,
         projection,
+        winding_derivatives: c.winding_derivatives,
         fd_step: c.fd_step,
     };
     Ok(Box::new(
