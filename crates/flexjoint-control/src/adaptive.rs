@@ -363,6 +363,15 @@ impl AdaptiveController {
         (&self.lower, &self.upper)
     }
 
+    /// Samples evaluated by the sample-grid winding derivatives and of those
+    /// the restarts (three RNEA calls each instead of one), see
+    /// [`SampledTorqueCurve::counts`]; `(0, 0)` with
+    /// [`WindingDerivatives::Local`] or without the winding.
+    #[must_use]
+    pub fn winding_counts(&self) -> (u64, u64) {
+        self.sampled.counts()
+    }
+
     /// The gains.
     #[must_use]
     pub fn gains(&self) -> &AdaptiveGains {

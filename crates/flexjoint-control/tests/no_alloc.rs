@@ -16,7 +16,9 @@ use flexjoint_control::{
     CompositeOptions, ExactGains, ExactOptions, ExactTracking, PdGravity, PdMode, Projection,
     SingularPerturbation,
 };
-use flexjoint_core::{ControlInput, Controller, Estimate, Measurement, ReferenceSample};
+use flexjoint_core::{
+    ControlInput, Controller, Estimate, Measurement, ReferenceSample, Trajectory,
+};
 use flexjoint_model::Robot;
 use nalgebra::{DMatrix, DVector};
 
@@ -184,18 +186,26 @@ fn compute_does_not_allocate() {
         let mut r = ReferenceSample::zeros(n);
         let y = Measurement::zeros(n);
         let mut tau = DVector::zeros(n);
+        // a consistent reference (the sample-grid winding continues) that
+        // jumps every 50 steps (it restarts): both paths are counted
+        #[allow(clippy::cast_precision_loss)]
+        let reference = flexjoint_sim::Sinusoid {
+            amplitude: DVector::from_element(n, 0.3),
+            omega: DVector::from_element(n, 1.0),
+            phase: DVector::from_fn(n, |i, _| i as f64),
+            offset: DVector::zeros(n),
+        };
         for (name, mut c) in controllers(&robot) {
             let mut step = |k: usize, c: &mut Box<dyn Controller>| {
                 #[allow(clippy::cast_precision_loss)]
                 let t = k as f64 * 1e-3;
+                reference.sample(t, &mut r);
+                #[allow(clippy::cast_precision_loss)]
+                let jump = 0.01 * (k / 50) as f64;
                 for i in 0..n {
                     #[allow(clippy::cast_precision_loss)]
                     let s = (t + i as f64).sin();
-                    r.q[i] = 0.3 * s;
-                    r.qd[i] = 0.3 * (t + 0.5).cos();
-                    r.qdd[i] = -0.3 * s;
-                    r.q3[i] = 0.1;
-                    r.q4[i] = -0.1;
+                    r.q[i] += jump;
                     est.q[i] = 0.3 * s + 0.01;
                     est.qd[i] = 0.2 - 0.1 * s;
                     est.theta[i] = robot.joints[i].gear_ratio * (est.q[i] + 1e-3);

@@ -333,4 +333,16 @@ fn adaptive_law_with_either_scheme_gives_the_same_torque() {
         "sample-grid and local winding differ by {worst:e} (winding terms up to {winding:e})"
     );
     assert_eq!(grid.parameters(), local.parameters());
+    assert_eq!(
+        grid.winding_counts(),
+        (3000, 1),
+        "one restart, at the first sample"
+    );
+    assert_eq!(local.winding_counts(), (0, 0));
+    // the next sample would continue; after reset it restarts
+    grid.reset();
+    reference.sample(3.0, &mut r);
+    let input = flexjoint_core::ControlInput::new(3.0, dt, &r, &est, &y);
+    grid.compute(&input, &mut a);
+    assert_eq!(grid.winding_counts(), (3001, 2), "reset restarts");
 }

@@ -27,7 +27,9 @@ use flexjoint_control::{
     AdaptiveController, AdaptiveGains, AdaptiveOptions, CompositeOptions, PdMode,
     SingularPerturbation,
 };
-use flexjoint_core::{ControlInput, Controller, Estimate, Measurement, ReferenceSample};
+use flexjoint_core::{
+    ControlInput, Controller, Estimate, Measurement, ReferenceSample, Trajectory,
+};
 use flexjoint_model::Robot;
 use nalgebra::{DMatrix, DVector};
 
@@ -247,34 +249,50 @@ fn time_compute(c: &mut dyn Controller, robot: &Robot) -> (f64, f64) {
     let mut r = ReferenceSample::zeros(n);
     let y = Measurement::zeros(n);
     let mut tau = DVector::zeros(n);
-    let mut batches: Vec<f64> = Vec::new();
-    for _ in 0..7 {
-        let calls = 5000;
+    // a consistent reference sampled every 1 ms, as in a control loop (the
+    // sampling and the estimate are timed alone and subtracted)
+    #[allow(clippy::cast_precision_loss)]
+    let reference = flexjoint_sim::Sinusoid {
+        amplitude: DVector::from_element(n, 0.3),
+        omega: DVector::from_element(n, 1.0),
+        phase: DVector::from_fn(n, |i, _| i as f64),
+        offset: DVector::zeros(n),
+    };
+    let calls = 5000;
+    let inputs = |k: u32, r: &mut ReferenceSample, est: &mut Estimate| {
+        let t = f64::from(k) * 1e-3;
+        reference.sample(t, r);
+        for i in 0..n {
+            #[allow(clippy::cast_precision_loss)]
+            let s = (t + i as f64).sin();
+            est.q[i] = 0.3 * s + 0.01;
+            est.qd[i] = 0.2 - 0.1 * s;
+            est.theta[i] = robot.joints[i].gear_ratio * (est.q[i] + 1e-3);
+            est.thetad[i] = robot.joints[i].gear_ratio * est.qd[i] * 1.01;
+        }
+        t
+    };
+    let (mut with, mut without) = (Vec::new(), Vec::new());
+    for batch in 0..7 {
         let start = Instant::now();
         for k in 0..calls {
-            #[allow(clippy::cast_precision_loss)]
-            let t = f64::from(k) * 1e-3;
-            for i in 0..n {
-                #[allow(clippy::cast_precision_loss)]
-                let s = (t + i as f64).sin();
-                r.q[i] = 0.3 * s;
-                r.qd[i] = 0.3 * (t + 0.5).cos();
-                r.qdd[i] = -0.3 * s;
-                r.q3[i] = 0.1 * s;
-                r.q4[i] = -0.1;
-                est.q[i] = 0.3 * s + 0.01;
-                est.qd[i] = 0.2 - 0.1 * s;
-                est.theta[i] = robot.joints[i].gear_ratio * (est.q[i] + 1e-3);
-                est.thetad[i] = robot.joints[i].gear_ratio * est.qd[i] * 1.01;
-            }
+            let t = inputs(batch * calls + k, &mut r, &mut est);
             c.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut tau);
             std::hint::black_box(&tau);
         }
-        batches.push(start.elapsed().as_secs_f64() * 1e9 / f64::from(calls));
+        with.push(start.elapsed().as_secs_f64() * 1e9 / f64::from(calls));
+        let start = Instant::now();
+        for k in 0..calls {
+            inputs(batch * calls + k, &mut r, &mut est);
+            std::hint::black_box(&r);
+            std::hint::black_box(&est);
+        }
+        without.push(start.elapsed().as_secs_f64() * 1e9 / f64::from(calls));
     }
-    batches.sort_by(f64::total_cmp);
-    // median and fastest of 7 batches of 5000 calls
-    (batches[batches.len() / 2], batches[0])
+    with.sort_by(f64::total_cmp);
+    without.sort_by(f64::total_cmp);
+    // median and fastest of 7 batches of 5000 calls, less the inputs alone
+    (with[3] - without[3], with[0] - without[0])
 }
 
 #[test]
