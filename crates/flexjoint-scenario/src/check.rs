@@ -14,7 +14,8 @@
 //!    stability of its correction chains at the control rate, and the
 //!    spectral radius of its linearised error map over one period;
 //! 6. gravity torque and the first command against the actuator limits,
-//!    Tomei's gain condition and the encoder resolutions.
+//!    Tomei's gain condition, the design conditions of the adaptive law and
+//!    of the composite control, and the encoder resolutions.
 //!
 //! The state is `x = (q, q̇, θ, θ̇)`; for a rigid joint `θ = N q`, so only its
 //! `(q, q̇)` are states. The plant is `ẋ = f(x, τ)` of
@@ -84,6 +85,12 @@ impl Finding {
     /// Elastic mode `ω_f,i = √(K_i (1/M_ii + 1/(N_i² J_i)))` against the
     /// controller bandwidth.
     pub const TIME_SCALE: &'static str = "time-scale";
+    /// The documented design conditions of the adaptive law (flexible form)
+    /// and of the composite control, per joint over the workspace: slow
+    /// bandwidths against `ω_f/5`, the boundary-layer damping ratio `ζ_f` in
+    /// `[0.5, 1]` and the sampling rule `2 ζ_f ω_f T ≤ 0.5`
+    /// (docs/controllers.md).
+    pub const DESIGN: &'static str = "design-conditions";
     /// Spectral radius of the sampled loop map `Φ + Γ K`, `Φ = e^{A T}`,
     /// `Γ = ∫₀ᵀ e^{A s} ds B`.
     pub const DISCRETE_STABILITY: &'static str = "discrete-stability";
@@ -177,7 +184,8 @@ pub fn hurwitz(coeffs: &[f64]) -> bool {
 ///    controllers) when `max Re λ > tol`;
 /// 2. per elastic joint `ω_f,i = √(K_i (1/M_ii(q₀) + 1/(N_i² J_i)))` against
 ///    the bandwidth `√(N_i² k_p,i / M_ii)` (PD) or the largest `|λ|` of the
-///    rigid-joint (`K → ∞`) closed loop; Warning when the ratio is below 3;
+///    rigid-joint (`K → ∞`) closed loop, as information (the laws that
+///    need the separation are checked per joint in 6);
 /// 3. the zero-order-hold map `Φ + Γ K` with `Φ = e^{A T}`,
 ///    `Γ = ∫₀ᵀ e^{A s} ds B` from `exp([[A, B], [0, 0]] T)`; Error when its
 ///    spectral radius exceeds one, with the largest stable period; the same
@@ -195,8 +203,11 @@ pub fn hurwitz(coeffs: &[f64]) -> bool {
 ///    the observer model's rest point at `q₀` (at rest and moving at
 ///    `q̇ = 10 v_s`; Error above one);
 /// 6. `|G_i(q₀)|/N_i` against the torque limit (Error above, Warning above
-///    80 %), the first command `|τ_i(0)|` (Warning above 80 %), Tomei's `chain_stiffness() > α = max_q ‖∂G/∂q‖₂` for PD, and the
-///    encoder resolutions.
+///    80 %), the first command `|τ_i(0)|` (Warning above 80 %), Tomei's `chain_stiffness() > α = max_q ‖∂G/∂q‖₂` for PD, the
+///    design conditions of the adaptive law (flexible form) and of the
+///    composite control per elastic joint over the workspace ([`Finding::DESIGN`]:
+///    slow bandwidth `≲ ω_f/5`, `ζ_f ∈ [0.5, 1]`, `2 ζ_f ω_f T ≤ 0.5`;
+///    Warning outside), and the encoder resolutions.
 pub fn check(built: &mut Built) -> Vec<Finding> {
     let mut out = Vec::new();
     let ctx = Context::new(built);
@@ -224,6 +235,7 @@ pub fn check(built: &mut Built) -> Vec<Finding> {
     observer_findings(built, &ctx, &mut out);
     gravity_torque_findings(built, &ctx, &mut out);
     tomei_findings(built, &mut out);
+    design_findings(built, &ctx, &mut out);
     encoder_findings(built, &ctx, &mut out);
     built.controller.reset();
     out
@@ -973,17 +985,17 @@ fn time_scale_findings(built: &mut Built, ctx: &Context, out: &mut Vec<Finding>)
             g(bw),
             g(ratio)
         );
-        out.push(if ratio < 3.0 {
-            Finding::warning(
-                Finding::TIME_SCALE,
-                format!(
-                    "{msg} < 3: no time-scale separation, which singular-perturbation \
-                     (composite) designs assume (Tomei's PD does not need it)"
-                ),
-            )
-        } else {
-            Finding::info(Finding::TIME_SCALE, format!("{msg} ≥ 3"))
-        });
+        // descriptive: the laws that rely on the separation are checked per
+        // joint against their own conditions under [design-conditions];
+        // Tomei's PD and exact tracking do not need it
+        out.push(Finding::info(
+            Finding::TIME_SCALE,
+            if ratio < 3.0 {
+                format!("{msg} < 3: no time-scale separation at this bandwidth")
+            } else {
+                format!("{msg} ≥ 3")
+            },
+        ));
     }
     if !any {
         out.push(Finding::info(
@@ -1879,6 +1891,144 @@ fn gravity_gradient_bound(model: &Model, q0: &DVector<f64>) -> Result<(f64, DVec
         }
     }
     Ok(best)
+}
+
+/// Per elastic joint of the controller's model: the elastic mode
+/// `ω_f(M_ii)` over the workspace range of `M_ii`
+/// ([`link_inertia_range`](flexjoint_control::gains::link_inertia_range)),
+/// the law's slow bandwidth against `ω_f/5` (Warning below
+/// `ω_f/ω_s = 4.5`, a tenth of slack on the documented `≲`), the
+/// boundary-layer damping ratio `ζ_f` against `[0.5, 1]` and
+/// `2 ζ_f ω_f T ≤ 0.5` (Warning outside). Adaptive (flexible form):
+/// `ω_s = max(λ, K_d/(M_ii + N² J))`, `ζ_f = K_v/(2 J ω_f)`; composite:
+/// `ω_s = max(√k_p, k_d/2)`, `ζ_f = K_v/(2 N J ω_f)`.
+fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
+    enum Law {
+        Adaptive {
+            lambda: Vec<f64>,
+            kd: Vec<f64>,
+            kv: Vec<f64>,
+        },
+        Composite {
+            kp: Vec<f64>,
+            kd: Vec<f64>,
+            kv: Vec<f64>,
+        },
+    }
+    let n = ctx.n;
+    let law = match &built.scenario.controller {
+        ControllerConfig::Adaptive(c) if c.form == flexjoint_control::AdaptiveForm::Flexible => {
+            let (Ok(lambda), Ok(kd), Ok(kv)) = (
+                c.lambda.expand("controller.lambda", n),
+                c.kd.expand("controller.kd", n),
+                c.kv.expand("controller.kv", n),
+            ) else {
+                return;
+            };
+            Law::Adaptive { lambda, kd, kv }
+        }
+        ControllerConfig::SingularPerturbation(c) => {
+            let (Ok(kp), Ok(kd), Ok(kv)) = (
+                c.kp.expand("controller.kp", n),
+                c.kd.expand("controller.kd", n),
+                c.kv.expand("controller.kv", n),
+            ) else {
+                return;
+            };
+            Law::Composite { kp, kd, kv }
+        }
+        _ => return,
+    };
+    let model = &built.model_robot.model;
+    let (lo, hi) = match flexjoint_control::gains::link_inertia_range(model) {
+        Ok(r) => r,
+        Err(e) => {
+            out.push(Finding::error(Finding::DESIGN, format!("M_ii range: {e}")));
+            return;
+        }
+    };
+    let t = ctx.period;
+    for (i, j) in built.model_robot.joints.iter().enumerate() {
+        if !j.is_elastic() {
+            continue;
+        }
+        let name = ctx.name(i);
+        // ω_f is lowest at the largest link inertia, highest at the smallest
+        let (wf_lo, wf_hi) = (
+            flexjoint_control::gains::elastic_frequency(j, hi[i]),
+            flexjoint_control::gains::elastic_frequency(j, lo[i]),
+        );
+        let nn = j.gear_ratio;
+        let (ws, ws_what, zeta_num, kv_i) = match &law {
+            Law::Adaptive { lambda, kd, kv } => {
+                let kd_bw = kd[i] / (lo[i] + j.reflected_inertia());
+                (
+                    lambda[i].max(kd_bw),
+                    format!(
+                        "λ = {}, K_d/(M_ii + N²J) ≤ {} rad/s",
+                        g(lambda[i]),
+                        g(kd_bw)
+                    ),
+                    kv[i] / (2.0 * j.motor_inertia),
+                    kv[i],
+                )
+            }
+            Law::Composite { kp, kd, kv } => (
+                kp[i].sqrt().max(kd[i] / 2.0),
+                format!(
+                    "ω_s = max(√k_p, k_d/2) = {}",
+                    g(kp[i].sqrt().max(kd[i] / 2.0))
+                ),
+                kv[i] / (2.0 * nn * j.motor_inertia),
+                kv[i],
+            ),
+        };
+        let ratio = wf_lo / ws;
+        let (zeta_lo, zeta_hi) = (zeta_num / wf_hi, zeta_num / wf_lo);
+        let sampling = 2.0 * zeta_lo * wf_hi * t;
+        let msg = format!(
+            "{name}: ω_f = {}–{} rad/s over the workspace; slow loop {ws_what}: \
+             ω_f/ω_s ≥ {}; ζ_f = {}–{}; 2 ζ_f ω_f T = {}",
+            g(wf_lo),
+            g(wf_hi),
+            g(ratio),
+            g(zeta_lo),
+            g(zeta_hi),
+            g(sampling)
+        );
+        let mut broken = Vec::new();
+        if ratio < 4.5 {
+            broken.push(format!(
+                "the slow loop is within ω_f/{} of the elastic mode (the rule is ≲ ω_f/5): \
+                 lower {}",
+                g(ratio),
+                match law {
+                    Law::Adaptive { .. } => "controller.lambda / controller.kd",
+                    Law::Composite { .. } => "controller.kp / controller.kd",
+                }
+            ));
+        }
+        if zeta_lo < 0.5 || zeta_hi > 1.0 {
+            // ζ_f = K_v / (per_kv ω_f): the K_v of ζ_f = 0.7 at the middle ω_f
+            let per_kv = kv_i / zeta_num;
+            broken.push(format!(
+                "ζ_f outside [0.5, 1]: controller.kv near {} gives ζ_f = 0.7",
+                g(0.7 * per_kv * (wf_lo * wf_hi).sqrt())
+            ));
+        }
+        if sampling > 0.5 {
+            broken.push(format!(
+                "2 ζ_f ω_f T = {} > 0.5: the boundary layer is too fast for {} Hz",
+                g(sampling),
+                g(ctx.rate_hz)
+            ));
+        }
+        out.push(if broken.is_empty() {
+            Finding::info(Finding::DESIGN, msg)
+        } else {
+            Finding::warning(Finding::DESIGN, format!("{msg}: {}", broken.join("; ")))
+        });
+    }
 }
 
 fn tomei_findings(built: &Built, out: &mut Vec<Finding>) {

@@ -327,3 +327,70 @@ fn invalid_observer_gains_are_rejected_when_the_scenario_is_built() {
     let e = build_err(&["observer={kind=\"luenberger\", link_poles=[1.0, -2.0]}"]);
     assert!(e.contains("negative"), "{e}");
 }
+
+fn design_warnings<'a>(f: &'a [Finding], joint: &str) -> Vec<&'a Finding> {
+    f.iter()
+        .filter(|x| {
+            x.severity == Severity::Warning
+                && x.topic == Finding::DESIGN
+                && x.message.starts_with(&format!("{joint}:"))
+        })
+        .collect()
+}
+
+#[test]
+fn documented_adaptive_and_composite_sets_are_clean() {
+    for rel in ["adaptive.toml", "singular_perturbation.toml"] {
+        let f = findings(rel, &[]);
+        let serious: Vec<String> = f
+            .iter()
+            .filter(|x| x.severity >= Severity::Warning)
+            .map(ToString::to_string)
+            .collect();
+        assert!(serious.is_empty(), "{rel}: {serious:#?}");
+        let design = f.iter().filter(|x| x.topic == Finding::DESIGN).count();
+        assert_eq!(design, 3, "{rel}: one design finding per elastic joint");
+    }
+}
+
+#[test]
+fn gains_outside_the_design_conditions_are_flagged() {
+    // adaptive: λ of q1 at ω_f/2.4, K_v of q2 ten times too small
+    let f = findings(
+        "adaptive.toml",
+        &[
+            "controller.lambda=[7.0, 8.0, 20.0]",
+            "controller.kv=[3.6e-4, 5.8e-6, 1.8e-4]",
+        ],
+    );
+    let q1 = design_warnings(&f, "q1");
+    assert!(
+        q1.len() == 1 && q1[0].message.contains("controller.lambda"),
+        "{q1:?}"
+    );
+    let q2 = design_warnings(&f, "q2");
+    assert!(
+        q2.len() == 1 && q2[0].message.contains("ζ_f outside"),
+        "{q2:?}"
+    );
+    assert!(design_warnings(&f, "d3").is_empty());
+    // adaptive: the K_d bandwidth of q1 alone above ω_f/5
+    let f = findings("adaptive.toml", &["controller.kd=[20.0, 2.2, 47.0]"]);
+    assert_eq!(design_warnings(&f, "q1").len(), 1);
+    // composite: k_p of d3 puts ω_s at ω_f/2.5; a sampling rate too low for the d3 layer
+    let f = findings(
+        "singular_perturbation.toml",
+        &["controller.kp=[12.25, 64.0, 10000.0]"],
+    );
+    let d3 = design_warnings(&f, "d3");
+    assert!(
+        d3.len() == 1 && d3[0].message.contains("controller.kp"),
+        "{d3:?}"
+    );
+    let f = findings("singular_perturbation.toml", &["control_rate_hz=500.0"]);
+    let d3 = design_warnings(&f, "d3");
+    assert!(d3.len() == 1 && d3[0].message.contains("> 0.5"), "{d3:?}");
+    // the rigid form of the adaptive law has no boundary layer to check
+    let f = findings("adaptive.toml", &["controller.form=\"rigid\""]);
+    assert!(f.iter().all(|x| x.topic != Finding::DESIGN));
+}
