@@ -188,8 +188,13 @@ impl Taylor<'_> {
     }
 }
 
-/// Relative tolerance of [`SampledTorqueCurve`]'s continuation test.
-pub const CONTINUATION_TOLERANCE: f64 = 1e-3;
+/// Safety factor of [`SampledTorqueCurve`]'s continuation test over the
+/// estimated Taylor remainder of the prediction.
+pub const CONTINUATION_SAFETY: f64 = 10.0;
+
+/// Relative rounding floor of [`SampledTorqueCurve`]'s continuation test,
+/// times `max(1, |x|)`.
+pub const CONTINUATION_FLOOR: f64 = 1e-12;
 
 /// `τ, τ̇, τ̈` of the rigid-body torque along a reference that arrives one
 /// sample per control period `T`, with central differences on the sample
@@ -203,23 +208,32 @@ pub const CONTINUATION_TOLERANCE: f64 = 1e-3;
 /// evaluated at `s = T` (as in [`TorqueCurve`], from `q … q⁽⁴⁾` of the
 /// sample), and `τ_k`, `τ_{k−1}` are the values of the two previous
 /// samples. While the reference continues, each sample costs **one** RNEA
-/// call instead of three. A sample continues the previous one when its
-/// time is `t_{k−1} + T` with the same `T` (to 1e−6 T) and its `q, q̇, q̈`
-/// agree with the previous sample's Taylor prediction at `s = T` to
-/// [`CONTINUATION_TOLERANCE`] `· max(1, ‖x‖∞)` per derivative (SI units);
-/// any other sample (the first, a jump of the reference, a change of `T`,
-/// a repeated time) restarts with the three evaluations of
-/// [`TorqueCurve::evaluate`] at the step `h = T`.
+/// call instead of three.
+///
+/// **Continuation.** A sample continues the previous one when its time is
+/// exactly the previous `t + T` with the same `T` (to 1e−6 T in time), all
+/// its values are finite, and its `q, q̇, q̈` agree with the previous
+/// sample's Taylor prediction at `s = T` within what the prediction's own
+/// remainder can explain: with `ρ_i = |Δq⁽⁴⁾_i|` over this step plus over
+/// the previous one (`q⁽⁵⁾ ≈ Δq⁽⁴⁾/T`), the bounds are
+/// [`CONTINUATION_SAFETY`] times `T⁴ ρ/120`, `T³ ρ/24`, `T² ρ/6` for
+/// `q, q̇, q̈`, plus [`CONTINUATION_FLOOR`] `· max(1, |x|)` for rounding.
+/// Any other sample (the first, a jump of the reference or of one of its
+/// derivatives, a gap, a repeated time, a new `T`, a non-finite value)
+/// restarts with the three evaluations of [`TorqueCurve::evaluate`] at the
+/// step `h = T`. A restart costs only time: its result is that of a fresh
+/// evaluator.
 ///
 /// **Accuracy.** The stencil is that of [`TorqueCurve`] with `h = T`:
 /// truncation `T² τ⁽³⁾/6` and `T² τ⁽⁴⁾/12` (relative `(ω T)²/6` for a motion
 /// of angular frequency ω, 1.8e−7 for the RCMM reference at 1 kHz). The
 /// predicted values differ from the torque at the next sample by the Taylor
-/// remainder `O(T⁵ q⁽⁵⁾)`; as every value on the grid carries the
-/// remainder of the same prediction, the differences cancel it to
-/// `O(T⁵)` in `τ̇` and `O(T³)` in `τ̈` for a smooth reference (tested in
-/// `tests/sampled_curve.rs` against the local stencil). On the first sample
-/// after a restart the mixed stencil carries up to `T q⁽⁵⁾ ‖∂τ/∂q̈‖ / 6`.
+/// remainder, `‖∂τ/∂q̈‖ T³ q⁽⁵⁾/6` at leading order (through `q̈`); as every
+/// value on the grid carries the remainder of the same prediction, a smooth
+/// remainder `E(t)` enters the differences only as `Ė` and `Ë`, again
+/// `O(T³)`. On the first sample after a restart the mixed stencil (an exact
+/// `τ_{k−1}` with predicted `τ_k, τ_{k+1}`) carries up to
+/// `‖∂τ/∂q̈‖ T q⁽⁵⁾ / 6` in `τ̈`. Measured in `tests/sampled_curve.rs`.
 #[derive(Debug, Clone)]
 pub struct SampledTorqueCurve {
     qs: DVector<f64>,
@@ -229,6 +243,10 @@ pub struct SampledTorqueCurve {
     next_q: DVector<f64>,
     next_qd: DVector<f64>,
     next_qdd: DVector<f64>,
+    /// `q⁽⁴⁾` of the last sample and `|Δq⁽⁴⁾|` of the step before it (0
+    /// after a restart).
+    q4_last: DVector<f64>,
+    d4_last: DVector<f64>,
     /// `τ_{k−1}, τ_k, τ_{k+1}` of the last evaluation.
     prev: DVector<f64>,
     value: DVector<f64>,
@@ -253,6 +271,8 @@ impl SampledTorqueCurve {
             next_q: z(),
             next_qd: z(),
             next_qdd: z(),
+            q4_last: z(),
+            d4_last: z(),
             prev: z(),
             value: z(),
             next: z(),
@@ -298,22 +318,45 @@ impl SampledTorqueCurve {
         let Some((t0, dt0)) = self.last else {
             return false;
         };
-        if dt != dt0 || (t - (t0 + dt0)).abs() > 1e-6 * dt {
+        // written so that a NaN anywhere fails the test
+        let on_time = (t - (t0 + dt0)).abs() <= 1e-6 * dt; // false for a NaN time
+        if dt != dt0 || !on_time {
             return false;
         }
-        let close = |pred: &DVector<f64>, actual: &DVector<f64>| {
-            let (p, a) = (pred.as_slice(), actual.as_slice());
-            let mut scale = 1.0_f64;
-            let mut worst = 0.0_f64;
-            for i in 0..a.len() {
-                scale = scale.max(a[i].abs());
-                worst = worst.max((p[i] - a[i]).abs());
-            }
-            worst <= CONTINUATION_TOLERANCE * scale
+        let (q, qd, qdd, q4) = (
+            point.q.as_slice(),
+            point.qd.as_slice(),
+            point.qdd.as_slice(),
+            point.q4.as_slice(),
+        );
+        let (pq, pqd, pqdd) = (
+            self.next_q.as_slice(),
+            self.next_qd.as_slice(),
+            self.next_qdd.as_slice(),
+        );
+        let (q4_last, d4_last) = (self.q4_last.as_slice(), self.d4_last.as_slice());
+        let (t2, t3, t4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
+        let within = |pred: f64, actual: f64, remainder: f64| {
+            let bound =
+                CONTINUATION_SAFETY * remainder + CONTINUATION_FLOOR * actual.abs().max(1.0);
+            actual.is_finite() && (pred - actual).abs() <= bound
         };
-        close(&self.next_q, point.q)
-            && close(&self.next_qd, point.qd)
-            && close(&self.next_qdd, point.qdd)
+        let n = q.len();
+        let (q3, q4, q4_last, d4_last) = (
+            &point.q3.as_slice()[..n],
+            &q4[..n],
+            &q4_last[..n],
+            &d4_last[..n],
+        );
+        let (qd, qdd, pq, pqd, pqdd) = (&qd[..n], &qdd[..n], &pq[..n], &pqd[..n], &pqdd[..n]);
+        (0..n).all(|i| {
+            let rho = (q4[i] - q4_last[i]).abs() + d4_last[i];
+            rho.is_finite()
+                && q3[i].is_finite()
+                && within(pq[i], q[i], t4 * rho * (1.0 / 120.0))
+                && within(pqd[i], qd[i], t3 * rho * (1.0 / 24.0))
+                && within(pqdd[i], qdd[i], t2 * rho * (1.0 / 6.0))
+        })
     }
 
     /// `τ_k, τ̇_k, τ̈_k` for the sample at `t` (s) of a reference arriving
@@ -359,12 +402,19 @@ impl SampledTorqueCurve {
                 });
             }
         }
-        if self.continues(t, dt, &point) {
+        let continues = self.continues(t, dt, &point);
+        // no history until this evaluation has succeeded
+        self.last = None;
+        if continues {
             // τ_{k−1} ← τ_k ← τ_{k+1} of the previous sample
             std::mem::swap(&mut self.prev, &mut self.value);
             std::mem::swap(&mut self.value, &mut self.next);
+            for i in 0..n {
+                self.d4_last[i] = (q4[i] - self.q4_last[i]).abs();
+            }
         } else {
             self.restarts += 1;
+            self.d4_last.fill(0.0);
             point.at(-dt, &mut self.qs, &mut self.vs, &mut self.acc);
             self.prev
                 .copy_from(rnea(model, data, &self.qs, &self.vs, &self.acc)?);
@@ -390,6 +440,7 @@ impl SampledTorqueCurve {
             first[i] = (next[i] - prev[i]) * half;
             second[i] = (next[i] - 2.0 * value[i] + prev[i]) * inv2;
         }
+        self.q4_last.copy_from(q4);
         self.last = Some((t, dt));
         Ok(())
     }

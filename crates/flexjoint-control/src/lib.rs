@@ -33,7 +33,7 @@ pub use adaptive::{
 };
 pub use derivatives::{
     friction_along, friction_derivatives, friction_second_derivative, SampledTorqueCurve,
-    TorqueCurve, CONTINUATION_TOLERANCE, DEFAULT_FD_STEP,
+    TorqueCurve, CONTINUATION_FLOOR, CONTINUATION_SAFETY, DEFAULT_FD_STEP,
 };
 pub use exact::{ExactGains, ExactOptions, ExactTracking, FrictionCompensation};
 pub use open_loop::{ModelFeedforward, TorqueProfile};

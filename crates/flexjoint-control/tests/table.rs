@@ -300,7 +300,7 @@ fn time_compute(c: &mut dyn Controller, robot: &Robot) -> (f64, f64) {
 fn compute_cost() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
     let mut out = String::from(
-        "\n| controller | RCMM (3 DoF), ns: median (fastest batch) | arm7 (7 DoF), ns: median (fastest batch) |\n|---|---|---|\n",
+        "\n| controller | RCMM (3 DoF), ns: median (fastest) | arm7 (7 DoF), ns: median (fastest) |\n|---|---|---|\n",
     );
     let robots: Vec<Robot> = ["rcmm/rcmm.toml", "arm7/arm7.toml"]
         .iter()

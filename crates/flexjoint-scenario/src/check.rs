@@ -85,8 +85,8 @@ impl Finding {
     /// Elastic mode `ω_f,i = √(K_i (1/M_ii + 1/(N_i² J_i)))` against the
     /// controller bandwidth.
     pub const TIME_SCALE: &'static str = "time-scale";
-    /// The documented design conditions of the adaptive law (flexible form)
-    /// and of the composite control, per joint over the workspace: slow
+    /// The documented design conditions of the adaptive law and of the
+    /// composite control, per joint over the workspace: slow
     /// bandwidths against `ω_f/5`, the boundary-layer damping ratio `ζ_f` in
     /// `[0.5, 1]` and the sampling rule `2 ζ_f ω_f T ≤ 0.5`
     /// (docs/controllers.md).
@@ -204,7 +204,7 @@ pub fn hurwitz(coeffs: &[f64]) -> bool {
 ///    `q̇ = 10 v_s`; Error above one);
 /// 6. `|G_i(q₀)|/N_i` against the torque limit (Error above, Warning above
 ///    80 %), the first command `|τ_i(0)|` (Warning above 80 %), Tomei's `chain_stiffness() > α = max_q ‖∂G/∂q‖₂` for PD, the
-///    design conditions of the adaptive law (flexible form) and of the
+///    design conditions of the adaptive law and of the
 ///    composite control per elastic joint over the workspace ([`Finding::DESIGN`]:
 ///    slow bandwidth `≲ ω_f/5`, `ζ_f ∈ [0.5, 1]`, `2 ζ_f ω_f T ≤ 0.5`;
 ///    Warning outside), and the encoder resolutions.
@@ -1899,8 +1899,9 @@ fn gravity_gradient_bound(model: &Model, q0: &DVector<f64>) -> Result<(f64, DVec
 /// the law's slow bandwidth against `ω_f/5` (Warning below
 /// `ω_f/ω_s = 4.5`, a tenth of slack on the documented `≲`), the
 /// boundary-layer damping ratio `ζ_f` against `[0.5, 1]` and
-/// `2 ζ_f ω_f T ≤ 0.5` (Warning outside). Adaptive (flexible form):
-/// `ω_s = max(λ, K_d/(M_ii + N² J))`, `ζ_f = K_v/(2 J ω_f)`; composite:
+/// `2 ζ_f ω_f T ≤ 0.5` (Warning outside). Adaptive:
+/// `ω_s = max(λ, K_d/(M_ii + N² J))`, `ζ_f = K_v/(2 J ω_f)` (the rigid form
+/// has no boundary layer: only its slow loop is checked); composite:
 /// `ω_s = max(√k_p, k_d/2)`, `ζ_f = K_v/(2 N J ω_f)`.
 fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
     enum Law {
@@ -1908,6 +1909,7 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
             lambda: Vec<f64>,
             kd: Vec<f64>,
             kv: Vec<f64>,
+            rigid: bool,
         },
         Composite {
             kp: Vec<f64>,
@@ -1917,7 +1919,7 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
     }
     let n = ctx.n;
     let law = match &built.scenario.controller {
-        ControllerConfig::Adaptive(c) if c.form == flexjoint_control::AdaptiveForm::Flexible => {
+        ControllerConfig::Adaptive(c) => {
             let (Ok(lambda), Ok(kd), Ok(kv)) = (
                 c.lambda.expand("controller.lambda", n),
                 c.kd.expand("controller.kd", n),
@@ -1925,7 +1927,13 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
             ) else {
                 return;
             };
-            Law::Adaptive { lambda, kd, kv }
+            let rigid = c.form == flexjoint_control::AdaptiveForm::Rigid;
+            Law::Adaptive {
+                lambda,
+                kd,
+                kv,
+                rigid,
+            }
         }
         ControllerConfig::SingularPerturbation(c) => {
             let (Ok(kp), Ok(kd), Ok(kv)) = (
@@ -1960,7 +1968,7 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
         );
         let nn = j.gear_ratio;
         let (ws, ws_what, zeta_num, kv_i) = match &law {
-            Law::Adaptive { lambda, kd, kv } => {
+            Law::Adaptive { lambda, kd, kv, .. } => {
                 let kd_bw = kd[i] / (lo[i] + j.reflected_inertia());
                 (
                     lambda[i].max(kd_bw),
@@ -2008,7 +2016,20 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
                 }
             ));
         }
-        if zeta_lo < 0.5 || zeta_hi > 1.0 {
+        // the rigid form has no boundary-layer damping: only the slow loop
+        let layer = !matches!(law, Law::Adaptive { rigid: true, .. });
+        let msg = if layer {
+            msg
+        } else {
+            format!(
+                "{name}: ω_f = {}–{} rad/s over the workspace; slow loop {ws_what}: \
+                 ω_f/ω_s ≥ {} (rigid form: no boundary-layer terms)",
+                g(wf_lo),
+                g(wf_hi),
+                g(ratio)
+            )
+        };
+        if layer && (zeta_lo < 0.5 || zeta_hi > 1.0) {
             // ζ_f = K_v / (per_kv ω_f): the K_v of ζ_f = 0.7 at the middle ω_f
             let per_kv = kv_i / zeta_num;
             broken.push(format!(
@@ -2016,7 +2037,7 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
                 g(0.7 * per_kv * (wf_lo * wf_hi).sqrt())
             ));
         }
-        if sampling > 0.5 {
+        if layer && sampling > 0.5 {
             broken.push(format!(
                 "2 ζ_f ω_f T = {} > 0.5: the boundary layer is too fast for {} Hz",
                 g(sampling),

@@ -390,7 +390,22 @@ fn gains_outside_the_design_conditions_are_flagged() {
     let f = findings("singular_perturbation.toml", &["control_rate_hz=500.0"]);
     let d3 = design_warnings(&f, "d3");
     assert!(d3.len() == 1 && d3[0].message.contains("> 0.5"), "{d3:?}");
-    // the rigid form of the adaptive law has no boundary layer to check
-    let f = findings("adaptive.toml", &["controller.form=\"rigid\""]);
-    assert!(f.iter().all(|x| x.topic != Finding::DESIGN));
+    // the rigid form of the adaptive law: its slow loop only (K_v unused)
+    let f = findings(
+        "adaptive.toml",
+        &[
+            "controller.form=\"rigid\"",
+            "controller.kv=[1e-9, 1e-9, 1e-9]",
+        ],
+    );
+    assert_eq!(f.iter().filter(|x| x.topic == Finding::DESIGN).count(), 3);
+    assert!(design_warnings(&f, "q1").is_empty());
+    let f = findings(
+        "adaptive.toml",
+        &[
+            "controller.form=\"rigid\"",
+            "controller.lambda=[7.0, 8.0, 20.0]",
+        ],
+    );
+    assert_eq!(design_warnings(&f, "q1").len(), 1);
 }
