@@ -10,9 +10,21 @@ use flexjoint_control::{
     TorqueCurve, WindingDerivatives,
 };
 use flexjoint_core::{Controller, Estimate, Measurement, ReferenceSample, Trajectory};
-use flexjoint_model::Data;
+use flexjoint_model::{Data, Model, ModelError};
 use flexjoint_sim::Sinusoid;
 use nalgebra::{DMatrix, DVector};
+
+/// `curve.evaluate` for the reference sample `r` at `t`, one every `dt`.
+fn sample_into(
+    curve: &mut SampledTorqueCurve,
+    model: &Model,
+    data: &mut Data,
+    t: f64,
+    dt: f64,
+    r: &ReferenceSample,
+) -> Result<(), ModelError> {
+    curve.evaluate(model, data, t, dt, &r.q, &r.qd, &r.qdd, &r.q3, &r.q4)
+}
 
 /// Single link: `τ = I q̈ + m g l sin q`, so `τ̇ = I q⁽³⁾ + m g l cos q q̇`
 /// and `τ̈ = I q⁽⁴⁾ + m g l (cos q q̈ − sin q q̇²)` (robots/single-link).
@@ -46,19 +58,7 @@ fn single_link_errors(omega: f64, dt: f64) -> (f64, f64, u64) {
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * dt;
         reference.sample(t, &mut r);
-        curve
-            .evaluate(
-                &robot.model,
-                &mut data,
-                t,
-                dt,
-                &r.q,
-                &r.qd,
-                &r.qdd,
-                &r.q3,
-                &r.q4,
-            )
-            .unwrap();
+        sample_into(&mut curve, &robot.model, &mut data, t, dt, &r).unwrap();
         let (tau, d1, d2) = single_link_exact(&r);
         // the value carries the previous sample's Taylor remainder, I T³ q⁽⁵⁾ / 6 at most
         let remainder = 0.26 * dt.powi(3) * 0.8 * omega.powi(5) / 6.0;
@@ -122,19 +122,7 @@ fn rcmm_matches_the_local_stencil_with_one_rnea_per_sample() {
         #[allow(clippy::cast_precision_loss)]
         let t = f64::from(k) * dt;
         reference.sample(t, &mut r);
-        sampled
-            .evaluate(
-                &robot.model,
-                &mut data,
-                t,
-                dt,
-                &r.q,
-                &r.qd,
-                &r.qdd,
-                &r.q3,
-                &r.q4,
-            )
-            .unwrap();
+        sample_into(&mut sampled, &robot.model, &mut data, t, dt, &r).unwrap();
         local
             .evaluate(&robot.model, &mut data, &r.q, &r.qd, &r.qdd, &r.q3, &r.q4)
             .unwrap();
@@ -169,18 +157,7 @@ fn fresh(
 ) -> SampledTorqueCurve {
     let mut c = SampledTorqueCurve::new(robot.model.dof());
     let mut data = Data::new(&robot.model);
-    c.evaluate(
-        &robot.model,
-        &mut data,
-        t,
-        dt,
-        &r.q,
-        &r.qd,
-        &r.qdd,
-        &r.q3,
-        &r.q4,
-    )
-    .unwrap();
+    sample_into(&mut c, &robot.model, &mut data, t, dt, r).unwrap();
     c
 }
 
@@ -196,19 +173,7 @@ fn restarts_on_a_jump_a_gap_a_repeat_a_new_period_and_reset() {
     let mut r = ReferenceSample::zeros(n);
     let mut eval = |curve: &mut SampledTorqueCurve, traj: &Sinusoid, t: f64, dt: f64| {
         traj.sample(t, &mut r);
-        curve
-            .evaluate(
-                &robot.model,
-                &mut data,
-                t,
-                dt,
-                &r.q,
-                &r.qd,
-                &r.qdd,
-                &r.q3,
-                &r.q4,
-            )
-            .unwrap();
+        sample_into(curve, &robot.model, &mut data, t, dt, &r).unwrap();
         r.clone()
     };
     let dt = 1e-3;
@@ -242,19 +207,7 @@ fn restarts_on_a_jump_a_gap_a_repeat_a_new_period_and_reset() {
     assert_eq!(curve.counts().1, before + 1, "restarts after reset");
 
     let mut data = Data::new(&robot.model);
-    let err = curve
-        .evaluate(
-            &robot.model,
-            &mut data,
-            0.0,
-            0.0,
-            &r.q,
-            &r.qd,
-            &r.qdd,
-            &r.q3,
-            &r.q4,
-        )
-        .unwrap_err();
+    let err = sample_into(&mut curve, &robot.model, &mut data, 0.0, 0.0, &r).unwrap_err();
     assert!(err.to_string().contains("control period 0 s"), "{err}");
     let short = DVector::zeros(n - 1);
     let err = curve
@@ -293,19 +246,7 @@ fn small_jumps_and_non_finite_samples_restart() {
             *k += 1;
             reference.sample(t, &mut r);
             edit(&mut r);
-            let ok = curve
-                .evaluate(
-                    &robot.model,
-                    &mut data,
-                    t,
-                    dt,
-                    &r.q,
-                    &r.qd,
-                    &r.qdd,
-                    &r.q3,
-                    &r.q4,
-                )
-                .is_ok();
+            let ok = sample_into(curve, &robot.model, &mut data, t, dt, &r).is_ok();
             assert!(ok);
             curve.counts().1
         };
@@ -348,19 +289,7 @@ fn small_jumps_and_non_finite_samples_restart() {
     // a NaN time never continues
     let before = curve.counts().1;
     reference.sample(0.1, &mut r);
-    curve
-        .evaluate(
-            &robot.model,
-            &mut data,
-            f64::NAN,
-            dt,
-            &r.q,
-            &r.qd,
-            &r.qdd,
-            &r.q3,
-            &r.q4,
-        )
-        .unwrap();
+    sample_into(&mut curve, &robot.model, &mut data, f64::NAN, dt, &r).unwrap();
     assert_eq!(curve.counts().1, before + 1);
 }
 
