@@ -37,7 +37,8 @@ use flexjoint::model::Robot;
 use flexjoint::nalgebra::DVector;
 use flexjoint::observers::{FiniteDifference, StateObserver};
 use flexjoint::scenario::{
-    build, model_observer, reset, Built, EstimateOffset, ObserverConfig, PerJoint, Scenario,
+    build, model_observer, reset, Built, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
+    LuenbergerConfig, PerJoint, ResolvedObserver, Scenario,
 };
 use flexjoint::sim::{ClosedLoop, Sample};
 
@@ -282,58 +283,73 @@ fn table(title: &str, rows: &[Row], dq: &DVector<f64>, dqd: &DVector<f64>, rms_s
     );
 }
 
-fn configs() -> Vec<(&'static str, ObserverConfig, bool)> {
+fn configs() -> Vec<(&'static str, ResolvedObserver, bool)> {
     let none = EstimateOffset::default;
     vec![
         (
             "EHGO, paper gains (ε = 0.06, α = (3, 2), β = (6, 11, 6))",
-            ObserverConfig::Ehgo {
-                epsilon: PerJoint::All(0.06),
-                alpha: vec![3.0, 2.0],
-                beta: vec![6.0, 11.0, 6.0],
-                initial_error: none(),
-            },
+            ResolvedObserver::observer(
+                "ehgo",
+                EhgoConfig {
+                    epsilon: PerJoint::All(0.06),
+                    alpha: vec![3.0, 2.0],
+                    beta: vec![6.0, 11.0, 6.0],
+                    initial_error: none(),
+                },
+            ),
             true,
         ),
         (
             "EHGO, ε = 0.02",
-            ObserverConfig::Ehgo {
-                epsilon: PerJoint::All(0.02),
-                alpha: vec![3.0, 2.0],
-                beta: vec![6.0, 11.0, 6.0],
-                initial_error: none(),
-            },
+            ResolvedObserver::observer(
+                "ehgo",
+                EhgoConfig {
+                    epsilon: PerJoint::All(0.02),
+                    alpha: vec![3.0, 2.0],
+                    beta: vec![6.0, 11.0, 6.0],
+                    initial_error: none(),
+                },
+            ),
             true,
         ),
         (
             "HGO (ε = 0.06, α = (3, 2), β = (6, 11))",
-            ObserverConfig::Hgo {
-                epsilon: PerJoint::All(0.06),
-                alpha: vec![3.0, 2.0],
-                beta: vec![6.0, 11.0],
-                initial_error: none(),
-            },
+            ResolvedObserver::observer(
+                "hgo",
+                HgoConfig {
+                    epsilon: PerJoint::All(0.06),
+                    alpha: vec![3.0, 2.0],
+                    beta: vec![6.0, 11.0],
+                    initial_error: none(),
+                },
+            ),
             false,
         ),
         (
             "Luenberger (poles −16.7, −33.3 1/s)",
-            ObserverConfig::Luenberger {
-                link_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
-                motor_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
-                initial_error: none(),
-            },
+            ResolvedObserver::observer(
+                "luenberger",
+                LuenbergerConfig {
+                    link_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
+                    motor_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
+                    initial_error: none(),
+                },
+            ),
             false,
         ),
         (
             "EKF (default noise, with σ; P0 position 0.01 rad)",
-            ObserverConfig::Ekf {
-                q: None,
-                r: None,
-                // told about the imposed initial position error
-                p0: Some(vec![0.01, 0.5, 0.5, 0.01]),
-                disturbance: true,
-                initial_error: none(),
-            },
+            ResolvedObserver::observer(
+                "ekf",
+                EkfConfig {
+                    q: None,
+                    r: None,
+                    // told about the imposed initial position error
+                    p0: Some(vec![0.01, 0.5, 0.5, 0.01]),
+                    disturbance: true,
+                    initial_error: none(),
+                },
+            ),
             true,
         ),
     ]

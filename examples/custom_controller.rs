@@ -1,6 +1,6 @@
-//! A controller written outside the framework's crates, plugged into the
-//! same sampled-data loop as the built-in ones — what a downstream crate
-//! does with `flexjoint` as its only dependency.
+//! A controller kind written outside the framework's crates, registered
+//! with the scenario layer and run from a scenario file — what a downstream
+//! crate does with `flexjoint` as its only dependency, without editing it.
 //!
 //! The controller here is a "motor-side PD on the spring-winding reference":
 //! it asks the motor to sit where the spring would hold the link on the
@@ -8,6 +8,11 @@
 //! `θ_d = N (q_d + K⁻¹ G(q_d))`, and damps the motor velocity error. It
 //! reuses the framework's model and algorithms (`gravity`) but nothing of
 //! its controllers.
+//!
+//! Three pieces: the settings (a serde struct: the keys of `[controller]`),
+//! the controller (implements `Controller`), and `ControllerKind` joining
+//! them; one line registers the kind, and `examples/custom_controller.toml`
+//! names it with `kind = "winding_pd"`.
 //!
 //! Run: `cargo run --release --example custom_controller` (writes
 //! `out/custom_controller/`: trace.csv, summary.json, plots).
@@ -17,7 +22,20 @@ use std::path::Path;
 use flexjoint::core::{ControlInput, Controller, JointParams};
 use flexjoint::model::{gravity, Data, Model};
 use flexjoint::nalgebra::DVector;
-use flexjoint::scenario::{build, run, write_outputs, Scenario};
+use flexjoint::scenario::{
+    run, write_outputs, BuildContext, ControllerKind, PerJoint, Registry, Scenario, ScenarioError,
+};
+use serde::{Deserialize, Serialize};
+
+/// `[controller] kind = "winding_pd"`: its keys.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WindingPdSettings {
+    /// Motor-side proportional gains, N·m/rad.
+    kp: PerJoint,
+    /// Motor-side derivative gains, N·m·s/rad.
+    kd: PerJoint,
+}
 
 /// The user's controller: owns its gains, its view of the robot and a
 /// workspace, so `compute` allocates nothing.
@@ -27,6 +45,19 @@ struct WindingPd {
     joints: Vec<JointParams>,
     kp: DVector<f64>,
     kd: DVector<f64>,
+}
+
+impl ControllerKind for WindingPdSettings {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+        let m = ctx.model_robot;
+        Ok(Box::new(WindingPd {
+            model: m.model.clone(),
+            data: Data::new(&m.model),
+            joints: m.joints.clone(),
+            kp: ctx.per_joint(&self.kp, "kp")?,
+            kd: ctx.per_joint(&self.kd, "kd")?,
+        }))
+    }
 }
 
 impl Controller for WindingPd {
@@ -55,28 +86,15 @@ impl Controller for WindingPd {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/rcmm/scenarios/closed_loop.toml");
-    // Take everything from a shipped scenario (robot, plant, encoders, model
-    // mismatch, reference) and swap in our controller.
+    let mut registry = Registry::builtin();
+    registry.register_controller::<WindingPdSettings>("winding_pd");
+
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/custom_controller.toml");
     let (scenario, dir) = Scenario::from_file(&file, &[])?;
-    let mut built = build(scenario, &dir, "closed_loop.toml")?;
-    let n = built.robot.model.dof();
-    built.controller = Box::new(WindingPd {
-        model: built.model_robot.model.clone(),
-        data: Data::new(&built.model_robot.model),
-        joints: built.model_robot.joints.clone(),
-        kp: DVector::from_vec(vec![2.5e-3, 1.95e-3, 5.0e-3]),
-        kd: DVector::from_vec(vec![2.3e-4, 5.9e-5, 7.5e-5]),
-    });
-    assert_eq!(built.controller.dof(), n);
+    let mut built = registry.build(scenario, &dir, "custom_controller.toml")?;
     let out = run(&mut built, &mut |_| {})?;
     let dir_out = Path::new("out/custom_controller");
-    let written = write_outputs(
-        dir_out,
-        &built,
-        &out,
-        "closed_loop.toml (custom controller)",
-    )?;
+    let written = write_outputs(dir_out, &built, &out, "custom_controller.toml")?;
     println!("custom controller on the RCMM, {} samples", out.trace.len());
     for (j, name) in built.joint_names.iter().enumerate() {
         println!(

@@ -3,26 +3,19 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use flexjoint_control::{ModelFeedforward, PdGravity, TorqueProfile};
 use flexjoint_core::{
-    Controller, Estimate, FlexState, Measurement, Observer, Plant, ReferenceSample, Trajectory,
-    Transmission,
+    Controller, FlexState, Observer, Plant, ReferenceSample, Trajectory, Transmission,
 };
 use flexjoint_model::{gravity, Data, Robot};
-use flexjoint_observers::{
-    Ekf, EkfNoise, FiniteDifference, HighGain, HighGainGains, Luenberger, LuenbergerPoles,
-    StateObserver,
-};
+use flexjoint_observers::StateObserver;
 use flexjoint_rapier::{link_colliders, urdf_path, ContactProbe, RapierConfig, RapierPlant};
 use flexjoint_sim::{
     Actuators, Constant, Disturbance, Fourier, LoopConfig, NativePlant, Quintic, Sensors, Sinusoid,
 };
 use nalgebra::{DMatrix, DVector};
 
-use crate::config::{
-    ControllerConfig, EstimateOffset, Mismatch, ObserverConfig, PlantKind, Scenario,
-    TrajectoryConfig,
-};
+use crate::config::{Mismatch, PlantKind, Scenario, TrajectoryConfig};
+use crate::kinds::{BuildContext, Registry, ResolvedController, ResolvedObserver};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -48,6 +41,10 @@ pub struct Built {
     pub observer: Option<Box<dyn Observer>>,
     /// Controller.
     pub controller: Box<dyn Controller>,
+    /// The `[controller]` table resolved to its kind's settings.
+    pub controller_kind: ResolvedController,
+    /// The `[observer]` table resolved to its kind's settings.
+    pub observer_kind: ResolvedObserver,
     /// Reference.
     pub trajectory: Box<dyn Trajectory>,
     /// Actuator limits.
@@ -194,6 +191,32 @@ fn model_file(
 /// [`ScenarioError::Input`] for a missing or invalid robot file, values of
 /// the wrong length, or invalid gains.
 pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, ScenarioError> {
+    Registry::builtin().build(scenario, dir, source)
+}
+
+impl Registry {
+    /// Builds every component of `scenario` with this registry's kinds;
+    /// `dir` is the scenario file's directory and `source` its name for
+    /// messages. [`build`] is this with [`Registry::builtin`].
+    ///
+    /// # Errors
+    /// As [`build`], and an unknown `kind`.
+    pub fn build(
+        &self,
+        scenario: Scenario,
+        dir: &Path,
+        source: &str,
+    ) -> Result<Built, ScenarioError> {
+        build_with(self, scenario, dir, source)
+    }
+}
+
+fn build_with(
+    registry: &Registry,
+    scenario: Scenario,
+    dir: &Path,
+    source: &str,
+) -> Result<Built, ScenarioError> {
     let robot_path = dir.join(&scenario.robot);
     let mut robot = Robot::from_file(&robot_path).map_err(|e| input(e.to_string()))?;
     for j in &mut robot.joints {
@@ -289,72 +312,20 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
         }),
     };
 
-    let controller: Box<dyn Controller> = match &scenario.controller {
-        ControllerConfig::Pd { kp, kd, mode } => Box::new(
-            PdGravity::new(
-                model_robot.model.clone(),
-                model_robot.joints.clone(),
-                expand(kp, "controller.kp", n, source)?,
-                expand(kd, "controller.kd", n, source)?,
-                *mode,
-            )
-            .map_err(|e| input(format!("{source}: {e}")))?,
-        ),
-        ControllerConfig::OpenLoop {
-            amplitude,
-            frequency_hz,
-            phase,
-            offset,
-            gravity_feedforward,
-            friction_feedforward,
-        } => Box::new(TorqueProfile {
-            amplitude: expand(amplitude, "controller.amplitude", n, source)?,
-            omega: expand(frequency_hz, "controller.frequency_hz", n, source)? * (2.0 * PI),
-            phase: expand(phase, "controller.phase", n, source)?,
-            offset: expand(offset, "controller.offset", n, source)?,
-            feedforward: (*gravity_feedforward || *friction_feedforward).then(|| {
-                ModelFeedforward::new(
-                    model_robot.model.clone(),
-                    model_robot.joints.clone(),
-                    *gravity_feedforward,
-                    *friction_feedforward,
-                )
-            }),
-        }),
-        ControllerConfig::Adaptive(c) => crate::controllers::adaptive(c, &model_robot, source)?,
-        ControllerConfig::SingularPerturbation(c) => {
-            crate::controllers::composite(c, &model_robot, source)?
-        }
-        ControllerConfig::Exact(c) => crate::controllers::exact(c, &model_robot, source)?,
-    };
-
     let initial = initial_state(&scenario, &robot, trajectory.as_ref(), source)?;
-    let observer: Option<Box<dyn Observer>> = match &scenario.observer {
-        ObserverConfig::None => None,
-        ObserverConfig::Difference => Some(Box::new(FiniteDifference::new(n))),
-        other => {
-            let obs = model_observer(
-                other,
-                &model_robot,
-                &initial,
-                scenario.control_period(),
-                &sensors,
-                source,
-            )?
-            .ok_or_else(|| input(format!("{source}: observer: not model-based")))?;
-            let offset = observer_offset(other);
-            if offset.is_zero() {
-                Some(Box::new(Plain(obs)))
-            } else {
-                Some(Box::new(WithInitialError {
-                    inner: obs,
-                    dq: expand(&offset.q, "observer.initial_error.q", n, source)?,
-                    dqd: expand(&offset.q_dot, "observer.initial_error.q_dot", n, source)?,
-                    scratch: Estimate::zeros(n),
-                }))
-            }
-        }
+    let controller_kind = registry.controller(&scenario.controller, source)?;
+    let observer_kind = registry.observer(&scenario.observer, source)?;
+    let ctx = |table| BuildContext {
+        robot: &robot,
+        model_robot: &model_robot,
+        initial: &initial,
+        period: scenario.control_period(),
+        sensors: &sensors,
+        source,
+        table,
     };
+    let controller = controller_kind.kind().build(&ctx("controller"))?;
+    let observer = observer_kind.kind().build(&ctx("observer"))?;
 
     let mut actuators = Actuators::unlimited(n);
     if let Some(v) = &scenario.actuators.max_torque {
@@ -389,6 +360,8 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
         sensors,
         observer,
         controller,
+        controller_kind,
+        observer_kind,
         trajectory,
         actuators,
         loop_config,
@@ -423,193 +396,35 @@ fn rapier_plant(
     .map_err(err)
 }
 
-/// The model-based observer of an observer configuration, on the
-/// controller's (mismatched) model `model_robot`; `None` for `none` and
-/// `difference`. The Luenberger observer is linearised at `initial`
-/// (velocities taken as zero) and designed for the control `period`; the
-/// EKF's default measurement noise comes from `sensors`. `flexjoint check`
-/// builds its own copy this way to linearise it.
+/// The model-based observer of a resolved `[observer]` table, on the
+/// controller's (mismatched) model `model_robot`; `None` for kinds that are
+/// not model-based (`none`, `difference`). The Luenberger observer is
+/// linearised at `initial` (velocities taken as zero) and designed for the
+/// control `period`; the EKF's default measurement noise comes from
+/// `sensors`. `flexjoint check` builds its own copy this way to linearise
+/// it.
 ///
 /// # Errors
 /// [`ScenarioError::Input`] for invalid gains (`ε ≤ 0`, non-Hurwitz
 /// polynomials, poles that are not negative, negative noise densities),
 /// naming the scenario.
 pub fn model_observer(
-    cfg: &ObserverConfig,
+    observer: &ResolvedObserver,
     model_robot: &Robot,
     initial: &FlexState,
     period: f64,
     sensors: &Sensors,
     source: &str,
 ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
-    let n = model_robot.model.dof();
-    let err = |e: flexjoint_core::Error| input(format!("{source}: {e}"));
-    let model = || model_robot.model.clone();
-    let joints = || model_robot.joints.clone();
-    Ok(match cfg {
-        ObserverConfig::None | ObserverConfig::Difference => None,
-        ObserverConfig::Ehgo {
-            epsilon,
-            alpha,
-            beta,
-            ..
-        }
-        | ObserverConfig::Hgo {
-            epsilon,
-            alpha,
-            beta,
-            ..
-        } => {
-            let gains = HighGainGains {
-                epsilon: epsilon_values(epsilon, n, source)?,
-                alpha: alpha.clone(),
-                beta: beta.clone(),
-            };
-            if matches!(cfg, ObserverConfig::Ehgo { .. }) {
-                Some(Box::new(
-                    HighGain::ehgo(model(), joints(), &gains).map_err(err)?,
-                ))
-            } else {
-                Some(Box::new(
-                    HighGain::hgo(model(), joints(), &gains).map_err(err)?,
-                ))
-            }
-        }
-        ObserverConfig::Luenberger {
-            link_poles,
-            motor_poles,
-            ..
-        } => {
-            let pair = |v: &Vec<f64>, key: &str| -> Result<[f64; 2], ScenarioError> {
-                <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
-                    input(format!(
-                        "{source}: {key}: expected 2 poles (1/s), got {}",
-                        v.len()
-                    ))
-                })
-            };
-            let poles = LuenbergerPoles {
-                link: pair(link_poles, "observer.link_poles")?,
-                motor: pair(motor_poles, "observer.motor_poles")?,
-            };
-            Some(Box::new(
-                Luenberger::new(model(), joints(), initial, &poles, period).map_err(err)?,
-            ))
-        }
-        ObserverConfig::Ekf {
-            q,
-            r,
-            p0,
-            disturbance,
-            ..
-        } => {
-            let cfg_s = sensors.config();
-            let link_res = sensors
-                .link_resolution()
-                .iter()
-                .copied()
-                .fold(0.0, f64::max);
-            let mut noise = EkfNoise::with_encoders(
-                EkfNoise::encoder_std(link_res, cfg_s.link.noise_std),
-                EkfNoise::encoder_std(sensors.motor_resolution(), cfg_s.motor.noise_std),
-            );
-            let fixed = |v: &Option<Vec<f64>>,
-                         key: &str,
-                         len: usize|
-             -> Result<Option<Vec<f64>>, ScenarioError> {
-                match v {
-                    Some(v) if v.len() != len => Err(input(format!(
-                        "{source}: {key}: expected {len} values, got {}",
-                        v.len()
-                    ))),
-                    other => Ok(other.clone()),
-                }
-            };
-            if let Some(v) = fixed(q, "observer.q", 3)? {
-                noise.q = [v[0], v[1], v[2]];
-            }
-            if let Some(v) = fixed(r, "observer.r", 2)? {
-                noise.r = [v[0], v[1]];
-            }
-            if let Some(v) = fixed(p0, "observer.p0", 4)? {
-                noise.p0 = [v[0], v[1], v[2], v[3]];
-            }
-            Some(Box::new(
-                Ekf::new(model(), joints(), &noise, *disturbance, &initial.q, period)
-                    .map_err(err)?,
-            ))
-        }
+    observer.kind().state_observer(&BuildContext {
+        robot: model_robot,
+        model_robot,
+        initial,
+        period,
+        sensors,
+        source,
+        table: "observer",
     })
-}
-
-/// ε as one value (every joint) or one per joint.
-fn epsilon_values(e: &PerJoint, n: usize, source: &str) -> Result<Vec<f64>, ScenarioError> {
-    match e {
-        PerJoint::All(v) => Ok(vec![*v]),
-        PerJoint::Each(_) => Ok(expand_raw(e, "observer.epsilon", n, source)?),
-    }
-}
-
-fn expand_raw(v: &PerJoint, key: &str, n: usize, source: &str) -> Result<Vec<f64>, ScenarioError> {
-    v.expand(key, n)
-        .map_err(|m| input(format!("{source}: {m}")))
-}
-
-fn observer_offset(cfg: &ObserverConfig) -> EstimateOffset {
-    match cfg {
-        ObserverConfig::None | ObserverConfig::Difference => EstimateOffset::default(),
-        ObserverConfig::Ehgo { initial_error, .. }
-        | ObserverConfig::Hgo { initial_error, .. }
-        | ObserverConfig::Luenberger { initial_error, .. }
-        | ObserverConfig::Ekf { initial_error, .. } => initial_error.clone(),
-    }
-}
-
-/// A model-based observer as a plain [`Observer`].
-struct Plain(Box<dyn StateObserver>);
-
-impl Observer for Plain {
-    fn dof(&self) -> usize {
-        self.0.dof()
-    }
-    fn reset(&mut self, y: &Measurement) {
-        self.0.reset(y);
-    }
-    fn update(&mut self, y: &Measurement, tau: &DVector<f64>, dt: f64) {
-        self.0.update(y, tau, dt);
-    }
-    fn estimate(&self) -> &Estimate {
-        self.0.estimate()
-    }
-}
-
-/// A model-based observer that starts with an imposed estimation error:
-/// after the reset from the first measurement, `dq` and `dqd` are added to
-/// q̂ and q̂̇.
-struct WithInitialError {
-    inner: Box<dyn StateObserver>,
-    dq: DVector<f64>,
-    dqd: DVector<f64>,
-    scratch: Estimate,
-}
-
-impl Observer for WithInitialError {
-    fn dof(&self) -> usize {
-        self.inner.dof()
-    }
-    fn reset(&mut self, y: &Measurement) {
-        self.inner.reset(y);
-        self.scratch.copy_from(self.inner.estimate());
-        self.scratch.q += &self.dq;
-        self.scratch.qd += &self.dqd;
-        self.inner.set_estimate(&self.scratch);
-    }
-    fn update(&mut self, y: &Measurement, tau: &DVector<f64>, dt: f64) {
-        self.inner.update(y, tau, dt);
-    }
-    fn estimate(&self) -> &Estimate {
-        self.inner.estimate()
-    }
 }
 
 /// The initial state: `q` from the file or the reference at t = 0, `θ` from

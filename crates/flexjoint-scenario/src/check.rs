@@ -37,7 +37,10 @@ use nalgebra::{Complex, DMatrix, DVector, SymmetricEigen};
 use serde::Serialize;
 
 use crate::build::{model_observer, Built};
-use crate::config::{ControllerConfig, ObserverConfig};
+use crate::kinds::{
+    AdaptiveConfig, CompositeConfig, DifferenceConfig, EhgoConfig, EkfConfig, HgoConfig,
+    LuenbergerConfig, PdConfig, ResolvedObserver,
+};
 use flexjoint_observers::{chain_spectral_radius, error_map, polynomial_roots};
 
 /// How serious a [`Finding`] is; ordered `Info < Warning < Error`.
@@ -255,7 +258,7 @@ struct Context {
     duration: f64,
     open_loop: bool,
     integrator: IntegratorConfig,
-    observer: ObserverConfig,
+    observer: ResolvedObserver,
     delay: bool,
     friction: Vec<Stribeck>,
     /// Motor-side Coulomb friction `(f_c, v_m)` per joint (plant).
@@ -276,9 +279,9 @@ impl Context {
             period: built.loop_config.control_period,
             rate_hz: 1.0 / built.loop_config.control_period,
             duration: built.loop_config.duration,
-            open_loop: matches!(built.scenario.controller, ControllerConfig::OpenLoop { .. }),
+            open_loop: built.controller_kind.kind().is_open_loop(),
             integrator: *built.plant.integrator().config(),
-            observer: built.scenario.observer.clone(),
+            observer: built.observer_kind.clone(),
             delay: built.sensors.config().delay_one_sample,
             friction: built.plant.joints().iter().map(|j| j.friction).collect(),
             motor_friction: {
@@ -929,7 +932,7 @@ fn time_scale_findings(built: &mut Built, ctx: &Context, out: &mut Vec<Finding>)
         }
     };
     // controller bandwidth: per joint for PD, one number otherwise
-    let pd_kp = if let ControllerConfig::Pd { kp, .. } = &built.scenario.controller {
+    let pd_kp = if let Some(PdConfig { kp, .. }) = built.controller_kind.downcast_ref() {
         kp.expand("controller.kp", ctx.n).ok()
     } else {
         None
@@ -1168,19 +1171,16 @@ fn discrete_findings(lin: &Linear, ctx: &Context, tol_ct: f64, out: &mut Vec<Fin
     } else {
         ""
     };
-    match ctx.observer {
-        ObserverConfig::Difference => cases.push((
+    match observer_view(&ctx.observer) {
+        ObsView::Difference => cases.push((
             Seen::Difference,
             ctx.delay,
             format!(
                 "the configured finite-difference observer (velocities (y_k - y_(k-1))/T{delay_note})"
             ),
         )),
-        ObserverConfig::Ehgo { .. }
-        | ObserverConfig::Hgo { .. }
-        | ObserverConfig::Luenberger { .. }
-        | ObserverConfig::Ekf { .. } => {}
-        ObserverConfig::None => {
+        ObsView::Ehgo(_) | ObsView::Hgo(_) | ObsView::Luenberger(_) | ObsView::Ekf(_) => {}
+        ObsView::None => {
             if ctx.delay && lin.k_meas.iter().any(|v| *v != 0.0) {
                 cases.push((
                     Seen::State,
@@ -1434,16 +1434,16 @@ fn integrator_findings(lin: &Linear, ctx: &Context, out: &mut Vec<Finding>) {
 // 5. observer
 
 fn observer_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
-    let cfg = &built.scenario.observer;
+    let cfg = observer_view(&built.observer_kind);
     let kind = match cfg {
-        ObserverConfig::None => {
+        ObsView::None => {
             out.push(Finding::info(
                 Finding::OBSERVER,
                 "kind = none (the controller sees the exact state): no observer gains to check",
             ));
             return;
         }
-        ObserverConfig::Difference => {
+        ObsView::Difference => {
             out.push(Finding::info(
                 Finding::OBSERVER,
                 "kind = difference (backward differences of the encoders): no observer gains to \
@@ -1451,13 +1451,13 @@ fn observer_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
             ));
             return;
         }
-        ObserverConfig::Ehgo { .. } => "ehgo",
-        ObserverConfig::Hgo { .. } => "hgo",
-        ObserverConfig::Luenberger { .. } => "luenberger",
-        ObserverConfig::Ekf { .. } => "ekf",
+        ObsView::Ehgo(_) => "ehgo",
+        ObsView::Hgo(_) => "hgo",
+        ObsView::Luenberger(_) => "luenberger",
+        ObsView::Ekf(_) => "ekf",
     };
     let obs = match model_observer(
-        cfg,
+        &built.observer_kind,
         &built.model_robot,
         &built.initial,
         ctx.period,
@@ -1480,25 +1480,25 @@ fn observer_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
 
 /// Hurwitz polynomials, poles and the pure-chain discrete stability of a
 /// high-gain observer; the poles of a Luenberger observer.
-fn gain_findings(cfg: &ObserverConfig, kind: &str, ctx: &Context, out: &mut Vec<Finding>) {
+fn gain_findings(cfg: ObsView<'_>, kind: &str, ctx: &Context, out: &mut Vec<Finding>) {
     let t = ctx.period;
     let roots_str = |c: &[f64], scale: f64| -> String {
         let r: Vec<Complex<f64>> = polynomial_roots(c).iter().map(|z| z * scale).collect();
         eig_str(&r)
     };
     match cfg {
-        ObserverConfig::Ehgo {
+        ObsView::Ehgo(EhgoConfig {
             epsilon,
             alpha,
             beta,
             ..
-        }
-        | ObserverConfig::Hgo {
+        })
+        | ObsView::Hgo(HgoConfig {
             epsilon,
             alpha,
             beta,
             ..
-        } => {
+        }) => {
             let Ok(eps) = epsilon.expand("observer.epsilon", ctx.n) else {
                 return;
             };
@@ -1555,11 +1555,11 @@ fn gain_findings(cfg: &ObserverConfig, kind: &str, ctx: &Context, out: &mut Vec<
                 out.push(Finding::info(Finding::OBSERVER, msg));
             }
         }
-        ObserverConfig::Luenberger {
+        ObsView::Luenberger(LuenbergerConfig {
             link_poles,
             motor_poles,
             ..
-        } => {
+        }) => {
             let z = |p: &[f64]| -> Vec<f64> { p.iter().map(|s| (s * t).exp()).collect() };
             out.push(Finding::info(
                 Finding::OBSERVER,
@@ -1575,9 +1575,9 @@ fn gain_findings(cfg: &ObserverConfig, kind: &str, ctx: &Context, out: &mut Vec<
                 ),
             ));
         }
-        ObserverConfig::Ekf {
+        ObsView::Ekf(EkfConfig {
             q, r, disturbance, ..
-        } => {
+        }) => {
             out.push(Finding::info(
                 Finding::OBSERVER,
                 format!(
@@ -1589,7 +1589,7 @@ fn gain_findings(cfg: &ObserverConfig, kind: &str, ctx: &Context, out: &mut Vec<
                 ),
             ));
         }
-        ObserverConfig::None | ObserverConfig::Difference => {}
+        ObsView::None | ObsView::Difference => {}
     }
 }
 
@@ -1918,8 +1918,8 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
         },
     }
     let n = ctx.n;
-    let law = match &built.scenario.controller {
-        ControllerConfig::Adaptive(c) => {
+    let law = if let Some(c) = built.controller_kind.downcast_ref::<AdaptiveConfig>() {
+        {
             let (Ok(lambda), Ok(kd), Ok(kv)) = (
                 c.lambda.expand("controller.lambda", n),
                 c.kd.expand("controller.kd", n),
@@ -1935,7 +1935,8 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
                 rigid,
             }
         }
-        ControllerConfig::SingularPerturbation(c) => {
+    } else if let Some(c) = built.controller_kind.downcast_ref::<CompositeConfig>() {
+        {
             let (Ok(kp), Ok(kd), Ok(kv)) = (
                 c.kp.expand("controller.kp", n),
                 c.kd.expand("controller.kd", n),
@@ -1945,7 +1946,8 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
             };
             Law::Composite { kp, kd, kv }
         }
-        _ => return,
+    } else {
+        return;
     };
     let model = &built.model_robot.model;
     let (lo, hi) = match flexjoint_control::gains::link_inertia_range(model) {
@@ -2053,7 +2055,7 @@ fn design_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
 }
 
 fn tomei_findings(built: &Built, out: &mut Vec<Finding>) {
-    let ControllerConfig::Pd { kp, kd, mode } = &built.scenario.controller else {
+    let Some(PdConfig { kp, kd, mode }) = built.controller_kind.downcast_ref() else {
         return;
     };
     let n = built.model_robot.model.dof();
@@ -2151,7 +2153,7 @@ fn encoder_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
         ));
     }
     let mut msg = format!("encoder resolution {}", parts.join("; "));
-    if matches!(built.scenario.observer, ObserverConfig::Difference) {
+    if matches!(observer_view(&built.observer_kind), ObsView::Difference) {
         let lv: Vec<f64> = link.iter().map(|r| r / ctx.period).collect();
         msg.push_str(&format!(
             "; backward differences at {} Hz resolve velocities in steps of r/T = {} (link), {} \
@@ -2386,7 +2388,9 @@ mod tests {
             duration: 1.0,
             open_loop,
             integrator: IntegratorConfig::default(),
-            observer: ObserverConfig::None,
+            observer: crate::Registry::builtin()
+                .observer(&crate::ComponentConfig::no_observer(), "test")
+                .expect("the built-in registry has kind none"),
             delay: false,
             friction: vec![Stribeck::none(); n],
             motor_friction: vec![(0.0, 1.0); n],
@@ -2513,5 +2517,32 @@ mod tests {
             Complex::new(-3.0, 0.0),
         ];
         assert_eq!(eig_str(&e), "[-1±2i, -3]");
+    }
+}
+
+/// The configured observer's settings, by kind.
+#[derive(Clone, Copy)]
+enum ObsView<'a> {
+    None,
+    Difference,
+    Ehgo(&'a EhgoConfig),
+    Hgo(&'a HgoConfig),
+    Luenberger(&'a LuenbergerConfig),
+    Ekf(&'a EkfConfig),
+}
+
+fn observer_view(o: &ResolvedObserver) -> ObsView<'_> {
+    if o.downcast_ref::<DifferenceConfig>().is_some() {
+        ObsView::Difference
+    } else if let Some(c) = o.downcast_ref() {
+        ObsView::Ehgo(c)
+    } else if let Some(c) = o.downcast_ref() {
+        ObsView::Hgo(c)
+    } else if let Some(c) = o.downcast_ref() {
+        ObsView::Luenberger(c)
+    } else if let Some(c) = o.downcast_ref() {
+        ObsView::Ekf(c)
+    } else {
+        ObsView::None
     }
 }

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use flexjoint_sim::{Bounds, IntegratorConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
 
+use crate::kinds::ComponentConfig;
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -55,11 +56,12 @@ pub struct Scenario {
     /// Reference trajectory.
     #[serde(default)]
     pub trajectory: TrajectoryConfig,
-    /// Controller.
-    pub controller: ControllerConfig,
-    /// Observer.
-    #[serde(default)]
-    pub observer: ObserverConfig,
+    /// Controller: `kind` and that kind's settings (resolved by a
+    /// [`Registry`](crate::Registry) when the scenario is built).
+    pub controller: ComponentConfig,
+    /// Observer: `kind` (default `"none"`) and that kind's settings.
+    #[serde(default = "ComponentConfig::no_observer")]
+    pub observer: ComponentConfig,
     /// Encoders.
     #[serde(default)]
     pub sensors: SensorConfig,
@@ -414,185 +416,6 @@ impl Default for TrajectoryConfig {
     }
 }
 
-/// Controller kinds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ControllerConfig {
-    /// Motor-side PD with gravity compensation (Tomei 1991).
-    Pd {
-        /// Motor-side proportional gains, N·m/rad.
-        kp: PerJoint,
-        /// Motor-side derivative gains, N·m·s/rad.
-        kd: PerJoint,
-        /// Set-point (default) or tracking.
-        #[serde(default = "default_pd_mode")]
-        mode: flexjoint_control::PdMode,
-    },
-    /// Open-loop motor torque `offset + amplitude · sin(2π f t + phase)`.
-    OpenLoop {
-        /// Amplitude per joint, N·m.
-        amplitude: PerJoint,
-        /// Frequency per joint, Hz.
-        frequency_hz: PerJoint,
-        /// Phase per joint, rad.
-        #[serde(default)]
-        phase: PerJoint,
-        /// Constant torque per joint, N·m.
-        #[serde(default)]
-        offset: PerJoint,
-        /// Add the model's gravity torque at the estimated link position,
-        /// `Ĝ(q̂)/N`, as the paper feeds gravity forward.
-        #[serde(default)]
-        gravity_feedforward: bool,
-        /// Add the model's friction torque at the estimated link velocity,
-        /// `F̂(q̂̇)/N`.
-        #[serde(default)]
-        friction_feedforward: bool,
-    },
-    /// The paper's adaptive law (7)–(8) with feed-forward and σ̂ correction.
-    Adaptive(crate::controllers::AdaptiveConfig),
-    /// Spong's composite (singular-perturbation) control.
-    SingularPerturbation(crate::controllers::CompositeConfig),
-    /// Exact tracking by feedback linearisation of the flexible model.
-    Exact(crate::controllers::ExactConfig),
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-fn default_pd_mode() -> flexjoint_control::PdMode {
-    flexjoint_control::PdMode::SetPoint
-}
-
-/// Observer kinds.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ObserverConfig {
-    /// No observer: the controller sees the exact plant state (an
-    /// idealisation for baselines).
-    #[default]
-    None,
-    /// Backward differences of the encoder readings.
-    Difference,
-    /// Extended high-gain observer, paper eq. (6) (with σ̂).
-    Ehgo {
-        /// High-gain parameter ε, s (one value or one per joint).
-        #[serde(default = "default_epsilon")]
-        epsilon: PerJoint,
-        /// Link channel `s² + α₁ s + α₂`.
-        #[serde(default = "default_alpha")]
-        alpha: Vec<f64>,
-        /// Motor channel `s³ + β₁ s² + β₂ s + β₃`.
-        #[serde(default = "default_beta3")]
-        beta: Vec<f64>,
-        /// Initial estimation error added after the reset.
-        #[serde(default)]
-        initial_error: EstimateOffset,
-    },
-    /// High-gain observer without the extended state.
-    Hgo {
-        /// High-gain parameter ε, s (one value or one per joint).
-        #[serde(default = "default_epsilon")]
-        epsilon: PerJoint,
-        /// Link channel `s² + α₁ s + α₂`.
-        #[serde(default = "default_alpha")]
-        alpha: Vec<f64>,
-        /// Motor channel `s² + β₁ s + β₂`.
-        #[serde(default = "default_beta2")]
-        beta: Vec<f64>,
-        /// Initial estimation error added after the reset.
-        #[serde(default)]
-        initial_error: EstimateOffset,
-    },
-    /// Luenberger observer on the model linearised at the initial state.
-    Luenberger {
-        /// Continuous-time poles of every link channel, 1/s (two, negative).
-        #[serde(default = "default_poles")]
-        link_poles: Vec<f64>,
-        /// Continuous-time poles of every motor channel, 1/s (two, negative).
-        #[serde(default = "default_poles")]
-        motor_poles: Vec<f64>,
-        /// Initial estimation error added after the reset.
-        #[serde(default)]
-        initial_error: EstimateOffset,
-    },
-    /// Extended Kalman filter on the full flexible model.
-    Ekf {
-        /// Process-noise densities `[link acceleration (rad²/s³), motor
-        /// acceleration (rad²/s³), σ random walk (N²·m²/s)]`; default
-        /// `[10, 1e4, 1e-4]`.
-        #[serde(default)]
-        q: Option<Vec<f64>>,
-        /// Measurement standard deviations `[link, motor]` (rad); default
-        /// from the encoders, `√(noise_std² + resolution²/12)`.
-        #[serde(default)]
-        r: Option<Vec<f64>>,
-        /// Initial standard deviations `[link position (rad), link velocity
-        /// (rad/s), motor velocity at the link (rad/s), σ (N·m)]`; default
-        /// `[r_link, 0.5, 0.5, 0.01]`.
-        #[serde(default)]
-        p0: Option<Vec<f64>>,
-        /// Estimate a motor-side disturbance σ per joint (random walk).
-        #[serde(default = "default_true")]
-        disturbance: bool,
-        /// Initial estimation error added after the reset.
-        #[serde(default)]
-        initial_error: EstimateOffset,
-    },
-}
-
-fn default_poles() -> Vec<f64> {
-    vec![-1.0 / 0.06, -2.0 / 0.06]
-}
-
-fn default_true() -> bool {
-    true
-}
-
-fn default_epsilon() -> PerJoint {
-    PerJoint::All(0.06)
-}
-
-fn default_alpha() -> Vec<f64> {
-    vec![3.0, 2.0]
-}
-
-fn default_beta3() -> Vec<f64> {
-    vec![6.0, 11.0, 6.0]
-}
-
-fn default_beta2() -> Vec<f64> {
-    vec![6.0, 11.0]
-}
-
-/// An initial estimation error `x̂(0) − x(0)` imposed on a model-based
-/// observer after its reset from the first measurement (which starts it
-/// with `q̂ = y₁`, `θ̂ = y₂` and zero velocities), to show convergence and
-/// peaking.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EstimateOffset {
-    /// Added to q̂(0), rad or m.
-    #[serde(default)]
-    pub q: PerJoint,
-    /// Added to q̂̇(0), rad/s or m/s.
-    #[serde(default)]
-    pub q_dot: PerJoint,
-}
-
-impl EstimateOffset {
-    /// True when both offsets are zero.
-    #[must_use]
-    pub fn is_zero(&self) -> bool {
-        let zero = |p: &PerJoint| match p {
-            PerJoint::All(v) => *v == 0.0,
-            PerJoint::Each(v) => v.iter().all(|x| *x == 0.0),
-        };
-        zero(&self.q) && zero(&self.q_dot)
-    }
-}
-
 /// Actuator limits (∞ when absent).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -815,4 +638,8 @@ fn apply_override(root: &mut toml::Table, assignment: &str) -> Result<(), String
     }
     table.insert(parts[parts.len() - 1].to_owned(), value);
     Ok(())
+}
+
+fn one() -> f64 {
+    1.0
 }

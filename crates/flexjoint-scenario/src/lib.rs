@@ -9,7 +9,7 @@ mod build;
 mod check;
 mod compare;
 mod config;
-mod controllers;
+mod kinds;
 mod per_joint;
 mod plots;
 mod run;
@@ -20,12 +20,14 @@ pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
 pub use config::{
-    ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, FitMethod,
-    IdentificationConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig, PlantKind,
-    RapierSettings, Scenario, TrajectoryConfig,
+    ActuatorConfig, DisturbanceConfig, FitMethod, IdentificationConfig, InitialState,
+    MetricsConfig, Mismatch, PlantKind, RapierSettings, Scenario, TrajectoryConfig,
 };
-pub use controllers::{
-    AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, ProjectionConfig,
+pub use kinds::{
+    AdaptiveConfig, BuildContext, ComponentConfig, CompositeConfig, ControllerKind,
+    DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, ExactConfig, GammaConfig, HgoConfig,
+    LuenbergerConfig, NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig, ProjectionConfig,
+    Registry, Resolved, ResolvedController, ResolvedObserver,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};

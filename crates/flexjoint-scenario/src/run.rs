@@ -8,7 +8,6 @@ use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
 use serde_json::json;
 
 use crate::build::{reset, Built};
-use crate::config::ObserverConfig;
 use crate::plots::{write_figure, write_plots, Panel, Series};
 use crate::summary::{ContactMetrics, Metrics};
 use crate::trace::Trace;
@@ -95,7 +94,7 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
             .as_ref()
             .is_some_and(|e| e.port.is_some());
         let mut cm = ContactMetrics::compute(c, built.loop_config.control_period, has_port);
-        if matches!(built.scenario.observer, ObserverConfig::Ehgo { .. }) {
+        if built.observer_kind.kind().estimates_disturbance() {
             cm = cm.with_estimate(&trace, c, built.scenario.metrics.after_s);
         }
         metrics.contact = Some(cm);
@@ -209,7 +208,7 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
     }
     if let Some(o) = &m.observer {
         v["observer"] = json!({
-            "kind": built.scenario.observer,
+            "kind": built.observer_kind.to_json(),
             "position_rms": o.position_rms,
             "velocity_rms": o.velocity_rms,
             "disturbance_rms": o.disturbance_rms,

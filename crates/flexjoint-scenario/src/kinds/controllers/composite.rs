@@ -1,0 +1,62 @@
+//! `[controller] kind = "singular_perturbation"`: Spong's composite
+//! (singular-perturbation) control.
+
+use flexjoint_control::{
+    CompositeGains, CompositeOptions, FrictionCompensation, SingularPerturbation,
+};
+use flexjoint_core::Controller;
+use serde::{Deserialize, Serialize};
+
+use super::{fd_step, reference, yes};
+use crate::kinds::{BuildContext, ControllerKind};
+use crate::per_joint::PerJoint;
+use crate::ScenarioError;
+
+/// `[controller] kind = "singular_perturbation"`: Spong's composite control.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompositeConfig {
+    /// Slow-loop position gain (1/s²).
+    pub kp: PerJoint,
+    /// Slow-loop velocity gain (1/s).
+    pub kd: PerJoint,
+    /// Fast damping of the deflection rate (N·m·s/rad).
+    pub kv: PerJoint,
+    /// First-order integral-manifold correction (default true).
+    #[serde(default = "yes")]
+    pub manifold_correction: bool,
+    /// Friction compensation (default `"reference"`).
+    #[serde(default = "reference")]
+    pub friction: FrictionCompensation,
+    /// Subtract σ̂ (default true).
+    #[serde(default = "yes")]
+    pub sigma_correction: bool,
+    /// Directional-difference step, s.
+    #[serde(default = "fd_step")]
+    pub fd_step: f64,
+}
+
+impl ControllerKind for CompositeConfig {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+        let gains = CompositeGains {
+            kp: ctx.per_joint_unchecked(&self.kp, "kp")?,
+            kd: ctx.per_joint_unchecked(&self.kd, "kd")?,
+            kv: ctx.per_joint_unchecked(&self.kv, "kv")?,
+        };
+        let options = CompositeOptions {
+            manifold_correction: self.manifold_correction,
+            fd_step: self.fd_step,
+            friction: self.friction,
+            sigma_correction: self.sigma_correction,
+        };
+        Ok(Box::new(
+            SingularPerturbation::new(
+                ctx.model_robot.model.clone(),
+                ctx.model_robot.joints.clone(),
+                gains,
+                options,
+            )
+            .map_err(ctx.component_error())?,
+        ))
+    }
+}

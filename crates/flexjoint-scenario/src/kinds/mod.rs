@@ -1,0 +1,527 @@
+//! Component kinds: the `[controller]` and `[observer]` tables of a scenario
+//! are `kind = "…"` plus that kind's own settings. Each kind owns its
+//! settings type (a serde struct), its construction and its findings for
+//! `flexjoint check`, behind one trait ([`ControllerKind`],
+//! [`ObserverKind`]); a [`Registry`] maps the `kind` strings to them.
+//!
+//! The built-in kinds live one per file in `kinds/controllers/` and
+//! `kinds/observers/`, each registered by one line of
+//! [`Registry::builtin`]. A crate outside flexjoint adds its own kind the
+//! same way, without editing flexjoint:
+//!
+//! ```
+//! use flexjoint_core::{ControlInput, Controller};
+//! use flexjoint_scenario::{BuildContext, ControllerKind, PerJoint, Registry, ScenarioError};
+//! use nalgebra::DVector;
+//! use serde::{Deserialize, Serialize};
+//!
+//! /// `[controller] kind = "hold"`: a constant motor torque.
+//! #[derive(Debug, Clone, Serialize, Deserialize)]
+//! #[serde(deny_unknown_fields)]
+//! struct Hold {
+//!     torque: PerJoint,
+//! }
+//!
+//! struct HoldController(DVector<f64>);
+//!
+//! impl Controller for HoldController {
+//!     fn dof(&self) -> usize { self.0.len() }
+//!     fn reset(&mut self) {}
+//!     fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) {
+//!         tau.copy_from(&self.0);
+//!     }
+//! }
+//!
+//! impl ControllerKind for Hold {
+//!     fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+//!         Ok(Box::new(HoldController(ctx.per_joint(&self.torque, "torque")?)))
+//!     }
+//! }
+//!
+//! let mut registry = Registry::builtin();
+//! registry.register_controller::<Hold>("hold");
+//! assert!(registry.controller_kinds().any(|k| k == "hold"));
+//! ```
+
+use std::any::Any;
+use std::collections::BTreeMap;
+use std::fmt;
+
+use flexjoint_core::{Controller, FlexState, Observer};
+use flexjoint_model::Robot;
+use flexjoint_observers::StateObserver;
+use flexjoint_sim::Sensors;
+use nalgebra::DVector;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::per_joint::PerJoint;
+use crate::ScenarioError;
+
+mod controllers;
+mod observers;
+
+pub use controllers::{
+    AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, OpenLoopConfig, PdConfig,
+    ProjectionConfig,
+};
+pub use observers::{
+    DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig, LuenbergerConfig,
+    NoObserverConfig,
+};
+
+/// A component table as written in a scenario: its `kind` and the rest of
+/// its keys, kept as TOML until a [`Registry`] resolves the kind.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComponentConfig {
+    /// The `kind` key.
+    pub kind: String,
+    /// Every other key of the table.
+    pub settings: toml::Table,
+}
+
+impl ComponentConfig {
+    /// A component of `kind` with `settings` (any serde type whose fields
+    /// are the table's keys).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Input`] if `settings` does not serialise to a table.
+    pub fn new(kind: &str, settings: &impl Serialize) -> Result<Self, ScenarioError> {
+        let settings = toml::Table::try_from(settings)
+            .map_err(|e| ScenarioError::Input(format!("{kind}: {e}")))?;
+        Ok(Self {
+            kind: kind.to_owned(),
+            settings,
+        })
+    }
+
+    /// A component of `kind` with no settings.
+    #[must_use]
+    pub fn of_kind(kind: &str) -> Self {
+        Self {
+            kind: kind.to_owned(),
+            settings: toml::Table::new(),
+        }
+    }
+
+    /// The default observer: `kind = "none"` (exact state feedback).
+    #[must_use]
+    pub fn no_observer() -> Self {
+        Self::of_kind("none")
+    }
+
+    /// Reads the settings as the typed configuration of one kind.
+    ///
+    /// # Errors
+    /// The serde message (unknown key, wrong type, missing key).
+    pub fn settings_as<T: DeserializeOwned>(&self) -> Result<T, String> {
+        toml::Value::Table(self.settings.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| one_line(e.message()))
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+impl Serialize for ComponentConfig {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut t = toml::Table::new();
+        t.insert("kind".to_owned(), toml::Value::String(self.kind.clone()));
+        t.extend(self.settings.iter().map(|(k, v)| (k.clone(), v.clone())));
+        t.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for ComponentConfig {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let mut settings = toml::Table::deserialize(d)?;
+        match settings.remove("kind") {
+            Some(toml::Value::String(kind)) => Ok(Self { kind, settings }),
+            Some(other) => Err(serde::de::Error::custom(format!(
+                "`kind` must be a string, got {other}"
+            ))),
+            None => Err(serde::de::Error::missing_field("kind")),
+        }
+    }
+}
+
+/// What a kind's construction sees: the robot and the controller's model of
+/// it, the initial state, the control period, the encoders, and the
+/// scenario's name and table for messages.
+pub struct BuildContext<'a> {
+    /// The true robot (the plant's).
+    pub robot: &'a Robot,
+    /// The robot as the controller and observer believe it (mismatch or
+    /// model file applied).
+    pub model_robot: &'a Robot,
+    /// The plant's initial state.
+    pub initial: &'a FlexState,
+    /// Control period T, s.
+    pub period: f64,
+    /// The encoders (resolutions and noise, for observers that use them).
+    pub sensors: &'a Sensors,
+    /// The scenario's name in messages (its file).
+    pub source: &'a str,
+    /// The table being built: `"controller"` or `"observer"`.
+    pub table: &'static str,
+}
+
+impl BuildContext<'_> {
+    /// Degrees of freedom of the robot.
+    #[must_use]
+    pub fn dof(&self) -> usize {
+        self.model_robot.model.dof()
+    }
+
+    /// The full key of `name` in messages, e.g. `controller.kp`.
+    #[must_use]
+    pub fn key(&self, name: &str) -> String {
+        format!("{}.{name}", self.table)
+    }
+
+    /// An input error naming the scenario: `"<source>: <msg>"`.
+    #[must_use]
+    pub fn error(&self, msg: impl fmt::Display) -> ScenarioError {
+        ScenarioError::Input(format!("{}: {msg}", self.source))
+    }
+
+    /// A per-joint value expanded to one finite number per joint.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Input`] naming the key for a list of the wrong
+    /// length or a value that is not finite.
+    pub fn per_joint(&self, v: &PerJoint, name: &str) -> Result<DVector<f64>, ScenarioError> {
+        let key = self.key(name);
+        let x = self.per_joint_unchecked(v, name)?;
+        if let Some(bad) = x.iter().find(|x| !x.is_finite()) {
+            return Err(self.error(format_args!("{key}: {bad} is not a finite number")));
+        }
+        Ok(x)
+    }
+
+    /// A per-joint value expanded to one number per joint, left for the
+    /// component's constructor to validate.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Input`] naming the key for a list of the wrong length.
+    pub fn per_joint_unchecked(
+        &self,
+        v: &PerJoint,
+        name: &str,
+    ) -> Result<DVector<f64>, ScenarioError> {
+        v.expand(&self.key(name), self.dof())
+            .map(DVector::from_vec)
+            .map_err(|m| self.error(m))
+    }
+
+    /// Converts a component constructor's error into an input error naming
+    /// the scenario.
+    pub fn component_error(&self) -> impl Fn(flexjoint_core::Error) -> ScenarioError + '_ {
+        move |e| self.error(e)
+    }
+}
+
+/// A controller kind: its settings type builds the controller.
+///
+/// Implement it for a serde struct whose fields are the keys of
+/// `[controller]` (besides `kind`; use `#[serde(deny_unknown_fields)]` so
+/// that typos are reported), and register it with
+/// [`Registry::register_controller`].
+pub trait ControllerKind: fmt::Debug + Send + Sync + 'static {
+    /// Builds the controller on the controller's model `ctx.model_robot`.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Input`] naming the key and value of an invalid
+    /// setting.
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError>;
+
+    /// True for feed-forward only controllers (no feedback), whose
+    /// unstable linearisation `flexjoint check` reports as a warning.
+    fn is_open_loop(&self) -> bool {
+        false
+    }
+}
+
+/// An observer kind: its settings type builds the observer.
+///
+/// Register it with [`Registry::register_observer`].
+pub trait ObserverKind: fmt::Debug + Send + Sync + 'static {
+    /// Builds the observer the loop runs; `None` means exact state
+    /// feedback (no observer).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Input`] naming the key and value of an invalid
+    /// setting.
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError>;
+
+    /// The observer as a model-based state observer on `ctx.model_robot`,
+    /// for analyses that linearise its error dynamics; `None` for kinds
+    /// that are not model-based (the default).
+    ///
+    /// # Errors
+    /// As [`ObserverKind::build`].
+    fn state_observer(
+        &self,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+        let _ = ctx;
+        Ok(None)
+    }
+
+    /// True when the estimate's σ̂ is the lumped motor-side disturbance
+    /// that the contact metrics read as the tool force (docs/rapier.md).
+    fn estimates_disturbance(&self) -> bool {
+        false
+    }
+}
+
+/// Object-safe view of a registered kind's settings, with its name and
+/// its serialisation (for summary.json).
+trait Erased<K: ?Sized>: fmt::Debug + Send + Sync {
+    fn kind(&self) -> &K;
+    fn to_json(&self) -> serde_json::Value;
+    fn clone_box(&self) -> Box<dyn Erased<K>>;
+    fn any(&self) -> &dyn Any;
+}
+
+#[derive(Debug, Clone)]
+struct Typed<C> {
+    name: String,
+    config: C,
+}
+
+macro_rules! erased_for {
+    ($trait:ident) => {
+        impl<C> Erased<dyn $trait> for Typed<C>
+        where
+            C: $trait + Serialize + Clone,
+        {
+            fn kind(&self) -> &dyn $trait {
+                &self.config
+            }
+            fn to_json(&self) -> serde_json::Value {
+                let mut m = serde_json::Map::new();
+                m.insert(
+                    "kind".to_owned(),
+                    serde_json::Value::String(self.name.clone()),
+                );
+                if let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(&self.config) {
+                    m.extend(fields);
+                }
+                serde_json::Value::Object(m)
+            }
+            fn clone_box(&self) -> Box<dyn Erased<dyn $trait>> {
+                Box::new(self.clone())
+            }
+            fn any(&self) -> &dyn Any {
+                &self.config
+            }
+        }
+    };
+}
+erased_for!(ControllerKind);
+erased_for!(ObserverKind);
+
+/// A resolved component: a kind's typed settings behind its trait.
+pub struct Resolved<K: ?Sized>(Box<dyn Erased<K>>);
+
+impl<K: ?Sized> Resolved<K> {
+    /// The settings behind the kind's trait.
+    #[must_use]
+    pub fn kind(&self) -> &K {
+        self.0.kind()
+    }
+
+    /// The settings as JSON, with `kind` first (as in summary.json).
+    #[must_use]
+    pub fn to_json(&self) -> serde_json::Value {
+        self.0.to_json()
+    }
+
+    /// The settings as their own type, if they are of type `T`.
+    #[must_use]
+    pub fn downcast_ref<T: 'static>(&self) -> Option<&T> {
+        self.0.any().downcast_ref()
+    }
+}
+
+impl<K: ?Sized> Clone for Resolved<K> {
+    fn clone(&self) -> Self {
+        Self(self.0.clone_box())
+    }
+}
+
+impl<K: ?Sized> fmt::Debug for Resolved<K> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl Resolved<dyn ControllerKind> {
+    /// A controller of kind `name` with typed settings, without going
+    /// through a table.
+    #[must_use]
+    pub fn controller<C: ControllerKind + Serialize + Clone>(name: &str, config: C) -> Self {
+        Self(Box::new(Typed {
+            name: name.to_owned(),
+            config,
+        }))
+    }
+}
+
+impl Resolved<dyn ObserverKind> {
+    /// An observer of kind `name` with typed settings, without going
+    /// through a table.
+    #[must_use]
+    pub fn observer<O: ObserverKind + Serialize + Clone>(name: &str, config: O) -> Self {
+        Self(Box::new(Typed {
+            name: name.to_owned(),
+            config,
+        }))
+    }
+}
+
+/// A resolved `[controller]` table.
+pub type ResolvedController = Resolved<dyn ControllerKind>;
+/// A resolved `[observer]` table.
+pub type ResolvedObserver = Resolved<dyn ObserverKind>;
+
+type Parse<K> = fn(&str, &toml::Table) -> Result<Resolved<K>, String>;
+
+fn parse_controller<C>(name: &str, t: &toml::Table) -> Result<ResolvedController, String>
+where
+    C: ControllerKind + Serialize + DeserializeOwned + Clone,
+{
+    Ok(Resolved::controller(name, settings_of::<C>(t)?))
+}
+
+fn parse_observer<C>(name: &str, t: &toml::Table) -> Result<ResolvedObserver, String>
+where
+    C: ObserverKind + Serialize + DeserializeOwned + Clone,
+{
+    Ok(Resolved::observer(name, settings_of::<C>(t)?))
+}
+
+fn settings_of<C: DeserializeOwned>(t: &toml::Table) -> Result<C, String> {
+    toml::Value::Table(t.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| one_line(e.message()))
+}
+
+/// The component kinds a scenario may name, by their `kind` strings.
+#[derive(Clone)]
+pub struct Registry {
+    controllers: BTreeMap<String, Parse<dyn ControllerKind>>,
+    observers: BTreeMap<String, Parse<dyn ObserverKind>>,
+}
+
+impl fmt::Debug for Registry {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Registry")
+            .field("controllers", &self.controllers.keys().collect::<Vec<_>>())
+            .field("observers", &self.observers.keys().collect::<Vec<_>>())
+            .finish()
+    }
+}
+
+impl Default for Registry {
+    fn default() -> Self {
+        Self::builtin()
+    }
+}
+
+impl Registry {
+    /// A registry with no kinds.
+    #[must_use]
+    pub fn empty() -> Self {
+        Self {
+            controllers: BTreeMap::new(),
+            observers: BTreeMap::new(),
+        }
+    }
+
+    /// The kinds flexjoint ships (docs/controllers.md, docs/observers.md).
+    #[must_use]
+    pub fn builtin() -> Self {
+        let mut r = Self::empty();
+        controllers::register(&mut r);
+        observers::register(&mut r);
+        r
+    }
+
+    /// Makes `[controller] kind = "<name>"` build `C` (replacing a kind of
+    /// the same name).
+    pub fn register_controller<C>(&mut self, name: &str) -> &mut Self
+    where
+        C: ControllerKind + Serialize + DeserializeOwned + Clone,
+    {
+        self.controllers
+            .insert(name.to_owned(), parse_controller::<C>);
+        self
+    }
+
+    /// Makes `[observer] kind = "<name>"` build `O` (replacing a kind of the
+    /// same name).
+    pub fn register_observer<O>(&mut self, name: &str) -> &mut Self
+    where
+        O: ObserverKind + Serialize + DeserializeOwned + Clone,
+    {
+        self.observers.insert(name.to_owned(), parse_observer::<O>);
+        self
+    }
+
+    /// The registered controller kinds, sorted.
+    pub fn controller_kinds(&self) -> impl Iterator<Item = &str> {
+        self.controllers.keys().map(String::as_str)
+    }
+
+    /// The registered observer kinds, sorted.
+    pub fn observer_kinds(&self) -> impl Iterator<Item = &str> {
+        self.observers.keys().map(String::as_str)
+    }
+
+    /// Resolves a `[controller]` table.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Input`]: `"<source>: controller.kind: unknown
+    /// controller kind 'x' (known: …)"`, or the settings' serde message.
+    pub fn controller(
+        &self,
+        c: &ComponentConfig,
+        source: &str,
+    ) -> Result<ResolvedController, ScenarioError> {
+        resolve(&self.controllers, "controller", c, source)
+    }
+
+    /// Resolves an `[observer]` table.
+    ///
+    /// # Errors
+    /// As [`Registry::controller`].
+    pub fn observer(
+        &self,
+        c: &ComponentConfig,
+        source: &str,
+    ) -> Result<ResolvedObserver, ScenarioError> {
+        resolve(&self.observers, "observer", c, source)
+    }
+}
+
+fn resolve<K: ?Sized>(
+    table: &BTreeMap<String, Parse<K>>,
+    what: &str,
+    c: &ComponentConfig,
+    source: &str,
+) -> Result<Resolved<K>, ScenarioError> {
+    let parse = table.get(&c.kind).ok_or_else(|| {
+        let known: Vec<&str> = table.keys().map(String::as_str).collect();
+        ScenarioError::Input(format!(
+            "{source}: {what}.kind: unknown {what} kind '{}' (known: {})",
+            c.kind,
+            known.join(", ")
+        ))
+    })?;
+    parse(&c.kind, &c.settings)
+        .map_err(|m| ScenarioError::Input(format!("{source}: {what} (kind = \"{}\"): {m}", c.kind)))
+}

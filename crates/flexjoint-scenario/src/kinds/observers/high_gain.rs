@@ -1,0 +1,141 @@
+//! `[observer] kind = "ehgo"` (extended high-gain observer, paper eq. 6,
+//! with σ̂) and `kind = "hgo"` (without the extended state).
+
+use flexjoint_core::Observer;
+use flexjoint_observers::{HighGain, HighGainGains, StateObserver};
+use serde::{Deserialize, Serialize};
+
+use super::{with_offset, EstimateOffset};
+use crate::kinds::{BuildContext, ObserverKind};
+use crate::per_joint::PerJoint;
+use crate::ScenarioError;
+
+/// Settings of the extended high-gain observer of paper eq. (6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EhgoConfig {
+    /// High-gain parameter ε, s (one value or one per joint).
+    #[serde(default = "default_epsilon")]
+    pub epsilon: PerJoint,
+    /// Link channel `s² + α₁ s + α₂`.
+    #[serde(default = "default_alpha")]
+    pub alpha: Vec<f64>,
+    /// Motor channel `s³ + β₁ s² + β₂ s + β₃`.
+    #[serde(default = "default_beta3")]
+    pub beta: Vec<f64>,
+    /// Initial estimation error added after the reset.
+    #[serde(default)]
+    pub initial_error: EstimateOffset,
+}
+
+/// Settings of the high-gain observer without the extended state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HgoConfig {
+    /// High-gain parameter ε, s (one value or one per joint).
+    #[serde(default = "default_epsilon")]
+    pub epsilon: PerJoint,
+    /// Link channel `s² + α₁ s + α₂`.
+    #[serde(default = "default_alpha")]
+    pub alpha: Vec<f64>,
+    /// Motor channel `s² + β₁ s + β₂`.
+    #[serde(default = "default_beta2")]
+    pub beta: Vec<f64>,
+    /// Initial estimation error added after the reset.
+    #[serde(default)]
+    pub initial_error: EstimateOffset,
+}
+
+impl Default for EhgoConfig {
+    fn default() -> Self {
+        Self {
+            epsilon: default_epsilon(),
+            alpha: default_alpha(),
+            beta: default_beta3(),
+            initial_error: EstimateOffset::default(),
+        }
+    }
+}
+
+fn default_epsilon() -> PerJoint {
+    PerJoint::All(0.06)
+}
+
+fn default_alpha() -> Vec<f64> {
+    vec![3.0, 2.0]
+}
+
+fn default_beta3() -> Vec<f64> {
+    vec![6.0, 11.0, 6.0]
+}
+
+fn default_beta2() -> Vec<f64> {
+    vec![6.0, 11.0]
+}
+
+/// The gains of either variant; ε as one value (every joint) or one per
+/// joint.
+fn gains(
+    epsilon: &PerJoint,
+    alpha: &[f64],
+    beta: &[f64],
+    ctx: &BuildContext<'_>,
+) -> Result<HighGainGains, ScenarioError> {
+    let epsilon = match epsilon {
+        PerJoint::All(v) => vec![*v],
+        PerJoint::Each(_) => ctx
+            .per_joint_unchecked(epsilon, "epsilon")?
+            .iter()
+            .copied()
+            .collect(),
+    };
+    Ok(HighGainGains {
+        epsilon,
+        alpha: alpha.to_vec(),
+        beta: beta.to_vec(),
+    })
+}
+
+impl ObserverKind for EhgoConfig {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
+        let obs = self
+            .state_observer(ctx)?
+            .map(|o| with_offset(o, &self.initial_error, ctx));
+        obs.transpose()
+    }
+
+    fn state_observer(
+        &self,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+        let g = gains(&self.epsilon, &self.alpha, &self.beta, ctx)?;
+        let m = ctx.model_robot;
+        let obs =
+            HighGain::ehgo(m.model.clone(), m.joints.clone(), &g).map_err(ctx.component_error())?;
+        Ok(Some(Box::new(obs)))
+    }
+
+    fn estimates_disturbance(&self) -> bool {
+        true
+    }
+}
+
+impl ObserverKind for HgoConfig {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
+        let obs = self
+            .state_observer(ctx)?
+            .map(|o| with_offset(o, &self.initial_error, ctx));
+        obs.transpose()
+    }
+
+    fn state_observer(
+        &self,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+        let g = gains(&self.epsilon, &self.alpha, &self.beta, ctx)?;
+        let m = ctx.model_robot;
+        let obs =
+            HighGain::hgo(m.model.clone(), m.joints.clone(), &g).map_err(ctx.component_error())?;
+        Ok(Some(Box::new(obs)))
+    }
+}

@@ -1,0 +1,69 @@
+//! `[observer] kind = "luenberger"`: a Luenberger observer on the model
+//! linearised at the initial state.
+
+use flexjoint_core::Observer;
+use flexjoint_observers::{Luenberger, LuenbergerPoles, StateObserver};
+use serde::{Deserialize, Serialize};
+
+use super::{with_offset, EstimateOffset};
+use crate::kinds::{BuildContext, ObserverKind};
+use crate::ScenarioError;
+
+/// Settings of the Luenberger observer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LuenbergerConfig {
+    /// Continuous-time poles of every link channel, 1/s (two, negative).
+    #[serde(default = "default_poles")]
+    pub link_poles: Vec<f64>,
+    /// Continuous-time poles of every motor channel, 1/s (two, negative).
+    #[serde(default = "default_poles")]
+    pub motor_poles: Vec<f64>,
+    /// Initial estimation error added after the reset.
+    #[serde(default)]
+    pub initial_error: EstimateOffset,
+}
+
+fn default_poles() -> Vec<f64> {
+    vec![-1.0 / 0.06, -2.0 / 0.06]
+}
+
+impl ObserverKind for LuenbergerConfig {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
+        let obs = self
+            .state_observer(ctx)?
+            .map(|o| with_offset(o, &self.initial_error, ctx));
+        obs.transpose()
+    }
+
+    /// Linearised at `ctx.initial` (velocities taken as zero) and designed
+    /// for the control period.
+    fn state_observer(
+        &self,
+        ctx: &BuildContext<'_>,
+    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+        let pair = |v: &Vec<f64>, name: &str| -> Result<[f64; 2], ScenarioError> {
+            <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
+                ctx.error(format_args!(
+                    "{}: expected 2 poles (1/s), got {}",
+                    ctx.key(name),
+                    v.len()
+                ))
+            })
+        };
+        let poles = LuenbergerPoles {
+            link: pair(&self.link_poles, "link_poles")?,
+            motor: pair(&self.motor_poles, "motor_poles")?,
+        };
+        let m = ctx.model_robot;
+        let obs = Luenberger::new(
+            m.model.clone(),
+            m.joints.clone(),
+            ctx.initial,
+            &poles,
+            ctx.period,
+        )
+        .map_err(ctx.component_error())?;
+        Ok(Some(Box::new(obs)))
+    }
+}

@@ -1,0 +1,19 @@
+//! `[observer] kind = "none"` (the default): no observer, the controller
+//! sees the exact plant state (an idealisation for baselines).
+
+use flexjoint_core::Observer;
+use serde::{Deserialize, Serialize};
+
+use crate::kinds::{BuildContext, ObserverKind};
+use crate::ScenarioError;
+
+/// No settings.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoObserverConfig {}
+
+impl ObserverKind for NoObserverConfig {
+    fn build(&self, _: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
+        Ok(None)
+    }
+}
