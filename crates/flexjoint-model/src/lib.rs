@@ -45,4 +45,4 @@ pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
 pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
 pub use regressor::{regressor, regressor_products, regressor_products_and_gravity};
 pub use rnea::{gravity, rnea};
-pub use robot::{describe_toml_error, Robot};
+pub use robot::{describe_location, describe_toml_error, Robot};

@@ -100,24 +100,32 @@ struct JointToml {
 pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
     let msg = one_line(e.message());
     match e.span() {
-        Some(span) => {
-            let start = span.start.min(text.len());
-            let before = &text[..start];
-            let line = before.matches('\n').count() + 1;
-            let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-            let col = start - line_start + 1;
-            let src: String = text[line_start..]
-                .lines()
-                .next()
-                .unwrap_or("")
-                .trim()
-                .chars()
-                .take(60)
-                .collect();
-            format!("line {line}, column {col} (`{src}`): {msg}")
-        }
+        Some(span) => format!("{}: {msg}", describe_location(text, span.start)),
         None => msg,
     }
+}
+
+/// Names a byte offset of a TOML text as `line L, column C (`<text of the
+/// line>`)`, the location part of [`describe_toml_error`].
+#[must_use]
+pub fn describe_location(text: &str, offset: usize) -> String {
+    let mut start = offset.min(text.len());
+    while !text.is_char_boundary(start) {
+        start -= 1;
+    }
+    let before = &text[..start];
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let col = start - line_start + 1;
+    let src: String = text[line_start..]
+        .lines()
+        .next()
+        .unwrap_or("")
+        .trim()
+        .chars()
+        .take(60)
+        .collect();
+    format!("line {line}, column {col} (`{src}`)")
 }
 
 impl Robot {

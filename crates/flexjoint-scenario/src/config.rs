@@ -486,20 +486,26 @@ impl Scenario {
             apply_override(&mut value, o)
                 .map_err(|m| ScenarioError::Input(format!("--set {o}: {m}")))?;
         }
-        let s: Scenario = if overrides.is_empty() {
+        let mut merged_text = None;
+        let mut s: Scenario = if overrides.is_empty() {
             toml::from_str(text).map_err(|e| {
                 ScenarioError::Input(format!("{source}: {}", crate::toml_error_line(text, &e)))
             })?
         } else {
             let merged = toml::to_string(&value)
                 .map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
-            toml::from_str(&merged).map_err(|e| {
+            let s = toml::from_str(&merged).map_err(|e| {
                 ScenarioError::Input(format!(
                     "{source} (after --set overrides): {}",
                     crate::toml_error_line(&merged, &e)
                 ))
-            })?
+            })?;
+            merged_text = Some(merged);
+            s
         };
+        let effective = merged_text.as_deref().unwrap_or(text);
+        s.controller.locate_in(effective);
+        s.observer.locate_in(effective);
         s.validate(source)?;
         Ok(s)
     }

@@ -72,12 +72,24 @@ pub use observers::{
 
 /// A component table as written in a scenario: its `kind` and the rest of
 /// its keys, kept as TOML until a [`Registry`] resolves the kind.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct ComponentConfig {
     /// The `kind` key.
     pub kind: String,
     /// Every other key of the table.
     pub settings: toml::Table,
+    /// Where the table stands in its file (`line L, column C (…)`), for
+    /// messages; set when the scenario is read from text.
+    origin: Option<String>,
+    /// Byte range of the table in the text it was read from.
+    span: Option<(usize, usize)>,
+}
+
+/// Equal kind and settings (where the table was written does not count).
+impl PartialEq for ComponentConfig {
+    fn eq(&self, other: &Self) -> bool {
+        self.kind == other.kind && self.settings == other.settings
+    }
 }
 
 impl ComponentConfig {
@@ -92,6 +104,8 @@ impl ComponentConfig {
         Ok(Self {
             kind: kind.to_owned(),
             settings,
+            origin: None,
+            span: None,
         })
     }
 
@@ -101,6 +115,16 @@ impl ComponentConfig {
         Self {
             kind: kind.to_owned(),
             settings: toml::Table::new(),
+            origin: None,
+            span: None,
+        }
+    }
+
+    /// Records where the table stands in `text` (the text it was read
+    /// from), so that errors in its settings name the line.
+    pub(crate) fn locate_in(&mut self, text: &str) {
+        if let Some((start, _)) = self.span {
+            self.origin = Some(flexjoint_model::describe_location(text, start));
         }
     }
 
@@ -136,9 +160,16 @@ impl Serialize for ComponentConfig {
 
 impl<'de> Deserialize<'de> for ComponentConfig {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let mut settings = toml::Table::deserialize(d)?;
+        let spanned = toml::Spanned::<toml::Table>::deserialize(d)?;
+        let span = Some((spanned.span().start, spanned.span().end));
+        let mut settings = spanned.into_inner();
         match settings.remove("kind") {
-            Some(toml::Value::String(kind)) => Ok(Self { kind, settings }),
+            Some(toml::Value::String(kind)) => Ok(Self {
+                kind,
+                settings,
+                origin: None,
+                span,
+            }),
             Some(other) => Err(serde::de::Error::custom(format!(
                 "`kind` must be a string, got {other}"
             ))),
@@ -522,6 +553,36 @@ fn resolve<K: ?Sized>(
             known.join(", ")
         ))
     })?;
-    parse(&c.kind, &c.settings)
-        .map_err(|m| ScenarioError::Input(format!("{source}: {what} (kind = \"{}\"): {m}", c.kind)))
+    parse(&c.kind, &c.settings).map_err(|m| {
+        ScenarioError::Input(match &c.origin {
+            Some(at) => format!("{source}: {at}: {m}"),
+            None => format!("{source}: {what} (kind = \"{}\"): {m}", c.kind),
+        })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Deserialize)]
+    struct Doc {
+        #[allow(dead_code)]
+        a: i64,
+        controller: ComponentConfig,
+    }
+
+    #[test]
+    fn a_table_read_from_text_knows_its_line() {
+        let text = "a = 1\n\n[controller]\nkind = \"pd\"\nkp = 1\n";
+        let mut d: Doc = toml::from_str(text).unwrap();
+        d.controller.locate_in(text);
+        assert_eq!(d.controller.kind, "pd");
+        let at = d.controller.origin.clone().unwrap_or_default();
+        assert!(
+            at.contains("line 3") && at.contains("[controller]"),
+            "{at:?} {:?}",
+            d.controller.span
+        );
+    }
 }
