@@ -163,6 +163,27 @@ impl Stribeck {
     }
 }
 
+/// Motor-side Coulomb friction torque of one joint,
+///
+/// ```text
+/// τ_fm = f_c tanh(θ̇ / v_m)
+/// ```
+///
+/// with the level `f_c ≥ 0` (N·m), the motor velocity `θ̇` (rad/s) and the
+/// smoothing velocity `v_m > 0` (rad/s): the wave-generator and bearing
+/// friction that paper eq. (1) leaves out, subtracted from the motor torque
+/// by the plants that model it. Exactly 0 when `f_c = 0` (whatever `v_m`).
+/// Settings are checked by [`check_motor_friction`].
+#[inline]
+#[must_use]
+pub fn motor_coulomb_friction(level: f64, smoothing: f64, thetad: f64) -> f64 {
+    if level == 0.0 {
+        0.0
+    } else {
+        level * (thetad / smoothing).tanh()
+    }
+}
+
 /// Checks the settings of a motor-side Coulomb friction
 /// `f_c,i tanh(θ̇_i / v_m,i)` for the joints `names`: one level `f_c ≥ 0`
 /// (N·m) and one smoothing velocity `v_m > 0` (rad/s) per joint. Shared by
@@ -248,6 +269,17 @@ mod tests {
         assert!(Stribeck::new(-1.0, 0.0, 0.0, 0.0, 1e-3).is_err());
         assert!(Stribeck::new(1.0, 0.0, f64::INFINITY, 0.0, 1e-3).is_err());
         assert!(Stribeck::new(1.0, 0.0, 0.0, 0.0, -1e-3).is_err());
+    }
+
+    #[test]
+    fn motor_coulomb_friction_is_the_smoothed_level() {
+        for &thd in &[-300.0, -1.0, -1e-3, 0.0, 2e-3, 4.0, 250.0] {
+            let want = 0.02 * (thd / 5.0_f64).tanh();
+            assert_eq!(motor_coulomb_friction(0.02, 5.0, thd), want, "θ̇ = {thd}");
+        }
+        // no level: exactly zero, even for a smoothing velocity of zero
+        assert_eq!(motor_coulomb_friction(0.0, 0.0, 3.0), 0.0);
+        assert_eq!(motor_coulomb_friction(0.0, 5.0, -3.0), 0.0);
     }
 
     #[test]
