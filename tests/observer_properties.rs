@@ -96,7 +96,7 @@ fn run_ehgo(
 ) -> Outcome {
     let n = r.model.dof();
     let (mut plant, _) = plant_at(r, q0, period);
-    let mut obs = HighGain::ehgo(r.model.clone(), r.joints.clone(), gains).unwrap();
+    let mut obs = HighGain::ehgo(r, gains).unwrap();
     let mut y = Measurement::zeros(n);
     plant.measure(&mut y);
     obs.reset(&y);
@@ -267,7 +267,7 @@ proptest! {
         let w = DVector::from_vec(vec![w[0], w[1], w[2] * 1e-2]);
         plant.set_motor_disturbance(&w).unwrap();
         let gains = HighGainGains { epsilon: vec![0.06], alpha: vec![3.0, 2.0], beta: coefficients(&b) };
-        let mut obs = HighGain::ehgo(r.model.clone(), r.joints.clone(), &gains).unwrap();
+        let mut obs = HighGain::ehgo(&r, &gains).unwrap();
         let mut y = Measurement::zeros(n);
         plant.measure(&mut y);
         obs.reset(&y);
@@ -307,7 +307,7 @@ proptest! {
         let q0 = DVector::from_vec(vec![q0[0], q0[1], 0.1]);
         let (_, x0) = plant_at(&r, &q0, period);
         let poles = LuenbergerPoles { link: [-link[0], -link[1]], motor: [-motor[0], -motor[1]] };
-        let mut obs = Luenberger::new(r.model.clone(), r.joints.clone(), &x0, &poles, period).unwrap();
+        let mut obs = Luenberger::new(&r, &x0, &poles, period).unwrap();
         // the placed eigenvalues: det(zI − E) = Π (z − z_i) at a few real z
         // (cheaper and more robust than eigenvalues of a matrix whose
         // eigenvalues repeat once per joint)
@@ -387,11 +387,10 @@ proptest! {
         eps in -1.0..0.0f64,
     ) {
         let r = robot("robots/single-link/single-link.toml");
-        let (m, j) = (r.model.clone(), r.joints.clone());
         let good_a = vec![3.0, 2.0];
         let good_b = vec![6.0, 11.0, 6.0];
         let make = |e: f64, a: &[f64], b: &[f64]| {
-            HighGain::ehgo(m.clone(), j.clone(), &HighGainGains { epsilon: vec![e], alpha: a.to_vec(), beta: b.to_vec() })
+            HighGain::ehgo(&r, &HighGainGains { epsilon: vec![e], alpha: a.to_vec(), beta: b.to_vec() })
         };
         // the test agrees with the roots
         let stable = polynomial_roots(&c).iter().all(|z| z.re < 0.0);
@@ -418,12 +417,12 @@ proptest! {
         prop_assert!(e.contains("observer.epsilon") && e.contains("ε > 0"), "{}", e);
         prop_assert!(make(f64::NAN, &good_a, &good_b).is_err());
         // HGO: a cubic motor polynomial is the wrong degree
-        let hgo = HighGain::hgo(m.clone(), j.clone(), &HighGainGains::paper()).unwrap_err();
+        let hgo = HighGain::hgo(&r, &HighGainGains::paper()).unwrap_err();
         prop_assert!(hgo.to_string().contains("expected 2 gains"), "{}", hgo);
         // Luenberger: poles must be negative
         let x0 = FlexState::zeros(1);
         let bad = LuenbergerPoles { link: [-eps, -10.0], motor: [-10.0, -20.0] };
-        let lu = Luenberger::new(m.clone(), j.clone(), &x0, &bad, 1e-3).unwrap_err().to_string();
+        let lu = Luenberger::new(&r, &x0, &bad, 1e-3).unwrap_err().to_string();
         prop_assert!(lu.contains("observer.link_poles") && lu.contains("negative"), "{}", lu);
     }
 }

@@ -3,7 +3,8 @@
 
 use flexjoint_core::{ControlInput, Controller, Error, JointParams, ReferenceSample};
 use flexjoint_model::{
-    base_regressor, regressor_products, regressor_products_and_gravity, BaseParameters, Data, Model,
+    base_regressor, regressor_products, regressor_products_and_gravity, BaseParameters, Data,
+    Model, Robot,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
@@ -200,12 +201,11 @@ impl AdaptiveOptions {
 /// projection ([`Projection`]).
 #[derive(Debug, Clone)]
 pub struct AdaptiveController {
-    model: Model,
+    robot: Robot,
     data: Data,
     model_reg: Model,
     data_reg: Data,
     base: BaseParameters,
-    joints: Vec<JointParams>,
     gains: AdaptiveGains,
     gamma_inv: DMatrix<f64>,
     /// Γ's diagonal when Γ is diagonal (the update is then elementwise).
@@ -257,8 +257,8 @@ impl AdaptiveController {
             .map_err(|e| Error::Invalid(format!("base parameters: {e}")))
     }
 
-    /// The controller on `model` and `joints` (the controller's view of the
-    /// robot, whose base parameters are the initial estimate π̂_0).
+    /// The controller on `robot` (the controller's view of the robot, whose
+    /// base parameters are the initial estimate π̂_0; cloned once).
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for joints, gains or bounds of the wrong
@@ -269,11 +269,11 @@ impl AdaptiveController {
     /// projection bounds that do not contain π̂_0 or have zero width, or a
     /// non-positive difference step.
     pub fn new(
-        model: Model,
-        joints: Vec<JointParams>,
+        robot: &Robot,
         gains: AdaptiveGains,
         options: AdaptiveOptions,
     ) -> Result<Self, Error> {
+        let (model, joints) = (&robot.model, &robot.joints);
         let n = model.dof();
         Error::check_len("controller joints", n, joints.len())?;
         let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
@@ -285,7 +285,7 @@ impl AdaptiveController {
         check_gains("controller.kv", &gains.kv, n, true)?;
         Error::check_positive("controller.fd_step", options.fd_step)?;
 
-        let model_reg = Self::regression_model(&model, options.adapt_gravity);
+        let model_reg = Self::regression_model(model, options.adapt_gravity);
         let base = BaseParameters::compute(&model_reg)
             .map_err(|e| Error::Invalid(format!("base parameters: {e}")))?;
         let p = base.len();
@@ -303,17 +303,16 @@ impl AdaptiveController {
                 .iter()
                 .map(|j| j.stiffness().map_or(0.0, |k| 1.0 / k)),
         );
-        let data = Data::new(&model);
+        let data = Data::new(model);
         let data_reg = Data::new(&model_reg);
         Ok(Self {
             curve: TorqueCurve::new(n, options.fd_step),
             sampled: SampledTorqueCurve::new(n),
-            model,
+            robot: robot.clone(),
             data,
             model_reg,
             data_reg,
             base,
-            joints,
             gains,
             gamma_inv,
             gamma_diag,
@@ -372,6 +371,24 @@ impl AdaptiveController {
         self.sampled.counts()
     }
 
+    /// The controller's view of the robot.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The controller's model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.robot.model
+    }
+
+    /// The controller's joint data.
+    #[must_use]
+    pub fn joints(&self) -> &[JointParams] {
+        &self.robot.joints
+    }
+
     /// The gains.
     #[must_use]
     pub fn gains(&self) -> &AdaptiveGains {
@@ -390,7 +407,7 @@ impl AdaptiveController {
     /// # Errors
     /// [`Error::DimensionMismatch`] when the model has another size.
     pub fn base_parameters_of(&self, model: &Model) -> Result<DVector<f64>, Error> {
-        Error::check_len("model joints", self.model.dof(), model.dof())?;
+        Error::check_len("model joints", self.robot.model.dof(), model.dof())?;
         self.base
             .from_standard(&model.inertial_parameters())
             .map_err(|e| Error::Invalid(e.to_string()))
@@ -424,7 +441,7 @@ impl AdaptiveController {
         reference: &ReferenceSample,
         beta_true: &DVector<f64>,
     ) -> Result<f64, Error> {
-        let n = self.model.dof();
+        let n = self.robot.model.dof();
         Error::check_len("q", n, q.len())?;
         Error::check_len("q_dot", n, qd.len())?;
         Error::check_len("true base parameters", self.pi_hat.len(), beta_true.len())?;
@@ -439,7 +456,7 @@ impl AdaptiveController {
         }
         let mut v = 0.5 * self.r.dot(&mr);
         if self.options.form == AdaptiveForm::Rigid {
-            for (i, j) in self.joints.iter().enumerate() {
+            for (i, j) in self.robot.joints.iter().enumerate() {
                 v += 0.5 * j.reflected_inertia() * self.r[i] * self.r[i];
             }
         }
@@ -472,7 +489,7 @@ impl AdaptiveController {
     }
 
     fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {
-        let n = self.model.dof();
+        let n = self.robot.model.dof();
         let est = input.estimate;
         let rf = input.reference;
         let (q, qd) = (&est.q, &est.qd);
@@ -505,7 +522,7 @@ impl AdaptiveController {
         let grav = self.options.gravity_feedforward && !self.options.adapt_gravity;
         if grav {
             let (y_pi, g) = regressor_products_and_gravity(
-                &self.model,
+                &self.robot.model,
                 &mut self.data,
                 q,
                 qd,
@@ -545,7 +562,7 @@ impl AdaptiveController {
         if wind {
             match self.options.winding_derivatives {
                 WindingDerivatives::SampleGrid => self.sampled.evaluate(
-                    &self.model,
+                    &self.robot.model,
                     &mut self.data,
                     input.t,
                     input.dt,
@@ -556,7 +573,7 @@ impl AdaptiveController {
                     &rf.q4,
                 ),
                 WindingDerivatives::Local => self.curve.evaluate(
-                    &self.model,
+                    &self.robot.model,
                     &mut self.data,
                     &rf.q,
                     &rf.qd,
@@ -587,7 +604,7 @@ impl AdaptiveController {
         let (rqd, rqdd, rq3) = (rf.qd.as_slice(), rf.qdd.as_slice(), rf.q3.as_slice());
         let (thetad, sigma) = (est.thetad.as_slice(), est.sigma.as_slice());
         let out = tau.as_mut_slice();
-        for (i, j) in self.joints.iter().enumerate() {
+        for (i, j) in self.robot.joints.iter().enumerate() {
             let nn = j.gear_ratio;
             let mut link = y_pi[i] - kd[i] * r[i];
             if grav {
@@ -611,7 +628,8 @@ impl AdaptiveController {
                 (0.0, 0.0)
             };
             let acc = if flexible { rqdd[i] } else { qr_dd[i] };
-            let mut u = link / nn + nn * j.motor_inertia * (acc + k_inv[i] * ddtau_d)
+            let mut u = j.motor_side_torque(link)
+                + nn * j.motor_inertia * (acc + k_inv[i] * ddtau_d)
                 - kv[i] * (thetad[i] - nn * qds[i] - nn * k_inv[i] * dtau_d);
             if self.options.motor_damping_compensation {
                 u += j.motor_damping * thetad[i];
@@ -750,7 +768,7 @@ fn bounds(
 
 impl Controller for AdaptiveController {
     fn dof(&self) -> usize {
-        self.model.dof()
+        self.robot.model.dof()
     }
 
     fn adapted_parameters(&self) -> Option<&DVector<f64>> {

@@ -1,8 +1,8 @@
 //! Exact tracking on the flexible-joint model by static feedback
 //! linearisation (Spong 1987).
 
-use flexjoint_core::{ControlInput, Controller, Error, JointParams, Transmission};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model};
+use flexjoint_core::{ControlInput, Controller, Error, JointParams};
+use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -208,12 +208,10 @@ impl Default for ExactOptions {
 /// `q_d … q_d⁽⁴⁾`), and gains whose polynomial is Hurwitz.
 #[derive(Debug, Clone)]
 pub struct ExactTracking {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     gains: ExactGains,
     options: ExactOptions,
-    stiffness: DVector<f64>,
     curve: TorqueCurve,
     chol: DMatrix<f64>,
     mass: DMatrix<f64>,
@@ -229,50 +227,40 @@ pub struct ExactTracking {
 }
 
 impl ExactTracking {
-    /// The controller on `model` and `joints` (the controller's view of the
-    /// robot) with `gains` and `options`.
+    /// The controller on `robot` (the controller's view of the robot,
+    /// cloned once) with `gains` and `options`.
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for joints or gains of the wrong length;
     /// [`Error::InvalidParameter`] for a rigid joint, invalid joint data,
     /// non-positive gains, gains whose polynomial is not Hurwitz, or a
     /// non-positive difference step.
-    pub fn new(
-        model: Model,
-        joints: Vec<JointParams>,
-        gains: ExactGains,
-        options: ExactOptions,
-    ) -> Result<Self, Error> {
+    pub fn new(robot: &Robot, gains: ExactGains, options: ExactOptions) -> Result<Self, Error> {
+        let (model, joints) = (&robot.model, &robot.joints);
         let n = model.dof();
         Error::check_len("controller joints", n, joints.len())?;
         let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
-        let mut stiffness = DVector::zeros(n);
         for (i, j) in joints.iter().enumerate() {
             j.validate(&names[i])?;
-            match j.transmission {
-                Transmission::Elastic { stiffness: k } => stiffness[i] = k,
-                Transmission::Rigid => {
-                    return Err(Error::InvalidParameter {
-                        name: format!("joint {}: stiffness", names[i]),
-                        value: f64::INFINITY,
-                        reason: "the exact controller needs elastic joints (a rigid joint \
-                                 has relative degree two, not four)"
-                            .to_owned(),
-                    })
-                }
+            if !j.is_elastic() {
+                return Err(Error::InvalidParameter {
+                    name: format!("joint {}: stiffness", names[i]),
+                    value: f64::INFINITY,
+                    reason: "the exact controller needs elastic joints (a rigid joint \
+                             has relative degree two, not four)"
+                        .to_owned(),
+                });
             }
         }
         gains.validate(n)?;
         Error::check_positive("controller.fd_step", options.fd_step)?;
-        let data = Data::new(&model);
+        let data = Data::new(model);
         let z = || DVector::zeros(n);
         Ok(Self {
-            model,
+            robot: robot.clone(),
             data,
-            joints,
             gains,
             options,
-            stiffness,
             curve: TorqueCurve::new(n, options.fd_step),
             chol: DMatrix::zeros(n, n),
             mass: DMatrix::zeros(n, n),
@@ -286,6 +274,24 @@ impl ExactTracking {
             fric1: z(),
             fric2: z(),
         })
+    }
+
+    /// The controller's view of the robot.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The controller's model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.robot.model
+    }
+
+    /// The controller's joint data.
+    #[must_use]
+    pub fn joints(&self) -> &[JointParams] {
+        &self.robot.joints
     }
 
     /// The gains.
@@ -308,20 +314,20 @@ impl ExactTracking {
     }
 
     fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {
-        let n = self.model.dof();
+        let n = self.robot.model.dof();
         let est = input.estimate;
         let r = input.reference;
         let (q, qd) = (&est.q, &est.qd);
 
-        mass_matrix_and_bias(&self.model, &mut self.data, q, qd).ok()?;
+        mass_matrix_and_bias(&self.robot.model, &mut self.data, q, qd).ok()?;
         self.mass.copy_from(self.data.mass_matrix());
         self.chol.copy_from(&self.mass);
         if !cholesky_in_place(&mut self.chol) {
             return None;
         }
         let bias = self.data.tau();
-        for (i, j) in self.joints.iter().enumerate() {
-            self.tau_k[i] = self.stiffness[i] * (est.theta[i] / j.gear_ratio - q[i]);
+        for (i, j) in self.robot.joints.iter().enumerate() {
+            self.tau_k[i] = j.spring(q[i], est.theta[i]);
             let f = match self.options.friction {
                 FrictionCompensation::State => j.friction.force(qd[i]),
                 FrictionCompensation::Reference => {
@@ -339,7 +345,7 @@ impl ExactTracking {
         // q⁽³⁾ = M⁻¹ (τ̇_K − (Ṁ q̈ + ṅ)), the bracket from the curve with q⁽³⁾ = 0
         self.curve
             .first_derivative(
-                &self.model,
+                &self.robot.model,
                 &mut self.data,
                 q,
                 qd,
@@ -348,13 +354,13 @@ impl ExactTracking {
                 &self.zero,
             )
             .ok()?;
-        for (i, j) in self.joints.iter().enumerate() {
+        for (i, j) in self.robot.joints.iter().enumerate() {
             self.fric1[i] = match self.options.friction {
                 FrictionCompensation::State => j.friction.derivative(qd[i]) * self.qdd[i],
                 FrictionCompensation::Reference => self.fric1[i],
                 FrictionCompensation::None => 0.0,
             };
-            let dtau_k = self.stiffness[i] * (est.thetad[i] / j.gear_ratio - qd[i]);
+            let dtau_k = j.spring(qd[i], est.thetad[i]);
             self.q3[i] = dtau_k - self.curve.first()[i] - self.fric1[i];
         }
         cholesky_solve(&self.chol, &mut self.q3);
@@ -362,7 +368,7 @@ impl ExactTracking {
         // 2 Ṁ q⁽³⁾ + M̈ q̈ + n̈ from the curve with q⁽⁴⁾ = 0
         self.curve
             .evaluate(
-                &self.model,
+                &self.robot.model,
                 &mut self.data,
                 q,
                 qd,
@@ -385,7 +391,7 @@ impl ExactTracking {
             self.v[i] = v;
         }
         mat_vec(&self.mass, &self.v, &mut self.mv);
-        for (i, j) in self.joints.iter().enumerate() {
+        for (i, j) in self.robot.joints.iter().enumerate() {
             self.fric2[i] = match self.options.friction {
                 FrictionCompensation::State => {
                     friction_second_derivative(&j.friction, qd[i]) * self.qdd[i] * self.qdd[i]
@@ -396,14 +402,17 @@ impl ExactTracking {
             };
             let ddtau_k = self.mv[i] + self.curve.second()[i] + self.fric2[i];
             let nn = j.gear_ratio;
-            let thetadd = nn * (self.qdd[i] + ddtau_k / self.stiffness[i]);
-            let mut u =
-                j.motor_inertia * thetadd + j.motor_damping * est.thetad[i] + self.tau_k[i] / nn;
+            let thetadd = j.motor_angle_for(self.qdd[i], ddtau_k);
+            let mut u = j.motor_inertia * thetadd
+                + j.motor_damping * est.thetad[i]
+                + j.motor_side_torque(self.tau_k[i]);
             if self.options.hold_compensation {
-                let dtau_k = self.stiffness[i] * (est.thetad[i] / nn - qd[i]);
+                let dtau_k = j.spring(qd[i], est.thetad[i]);
                 u += 0.5
                     * input.dt
-                    * (nn * j.motor_inertia * self.q3[i] + dtau_k / nn + j.motor_damping * thetadd);
+                    * (nn * j.motor_inertia * self.q3[i]
+                        + j.motor_side_torque(dtau_k)
+                        + j.motor_damping * thetadd);
             }
             if self.options.sigma_correction {
                 u -= est.sigma[i];
@@ -416,7 +425,7 @@ impl ExactTracking {
 
 impl Controller for ExactTracking {
     fn dof(&self) -> usize {
-        self.model.dof()
+        self.robot.model.dof()
     }
 
     fn reset(&mut self) {

@@ -1,5 +1,5 @@
 use flexjoint_core::{ControlInput, Controller, JointParams};
-use flexjoint_model::{gravity, Data, Model};
+use flexjoint_model::{gravity, Data, Model, Robot};
 use nalgebra::DVector;
 
 /// Gravity and friction feed-forward from a (possibly inexact) model, as
@@ -8,9 +8,8 @@ use nalgebra::DVector;
 /// gravity and friction through the reducer.
 #[derive(Debug, Clone)]
 pub struct ModelFeedforward {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     /// Feed gravity forward.
     pub gravity: bool,
     /// Feed friction forward.
@@ -18,31 +17,48 @@ pub struct ModelFeedforward {
 }
 
 impl ModelFeedforward {
-    /// Feed-forward from `model` and `joints`.
+    /// Feed-forward from `robot` (the controller's view of the robot,
+    /// cloned once).
     #[must_use]
-    pub fn new(model: Model, joints: Vec<JointParams>, gravity: bool, friction: bool) -> Self {
-        let data = Data::new(&model);
+    pub fn new(robot: &Robot, gravity: bool, friction: bool) -> Self {
         Self {
-            model,
-            data,
-            joints,
+            data: Data::new(&robot.model),
+            robot: robot.clone(),
             gravity,
             friction,
         }
     }
 
+    /// The feed-forward's view of the robot.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The feed-forward's model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.robot.model
+    }
+
+    /// The feed-forward's joint data.
+    #[must_use]
+    pub fn joints(&self) -> &[JointParams] {
+        &self.robot.joints
+    }
+
     /// Adds `(Ĝ(q) + F̂(q̇)) / N` to `tau`.
     pub fn add_to(&mut self, q: &DVector<f64>, qd: &DVector<f64>, tau: &mut DVector<f64>) {
         if self.gravity {
-            if let Ok(g) = gravity(&self.model, &mut self.data, q) {
-                for (i, j) in self.joints.iter().enumerate() {
-                    tau[i] += g[i] / j.gear_ratio;
+            if let Ok(g) = gravity(&self.robot.model, &mut self.data, q) {
+                for (i, j) in self.robot.joints.iter().enumerate() {
+                    tau[i] += j.motor_side_torque(g[i]);
                 }
             }
         }
         if self.friction {
-            for (i, j) in self.joints.iter().enumerate() {
-                tau[i] += j.friction.force(qd[i]) / j.gear_ratio;
+            for (i, j) in self.robot.joints.iter().enumerate() {
+                tau[i] += j.motor_side_torque(j.friction.force(qd[i]));
             }
         }
     }

@@ -1,5 +1,5 @@
 use flexjoint_core::{ControlInput, Controller, Error, JointParams, Transmission};
-use flexjoint_model::{gravity, rnea, Data, Model};
+use flexjoint_model::{gravity, rnea, Data, Model, Robot};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
@@ -40,41 +40,38 @@ pub enum PdMode {
 /// needs `N_i² k_p,i > α`.
 #[derive(Debug, Clone)]
 pub struct PdGravity {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     kp: DVector<f64>,
     kd: DVector<f64>,
     mode: PdMode,
 }
 
 impl PdGravity {
-    /// A controller using `model` and `joints` (the controller's possibly
-    /// inexact view of the robot) with motor-side gains `kp`, `kd`.
+    /// A controller using `robot` (the controller's possibly inexact view
+    /// of the robot, cloned once) with motor-side gains `kp`, `kd`.
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for gains or joints of the wrong length,
     /// [`Error::InvalidParameter`] for a gain that is not positive.
     pub fn new(
-        model: Model,
-        joints: Vec<JointParams>,
+        robot: &Robot,
         kp: DVector<f64>,
         kd: DVector<f64>,
         mode: PdMode,
     ) -> Result<Self, Error> {
-        let n = model.dof();
-        Error::check_len("controller joints", n, joints.len())?;
+        let n = robot.model.dof();
+        Error::check_len("controller joints", n, robot.joints.len())?;
         Error::check_len("controller.kp", n, kp.len())?;
         Error::check_len("controller.kd", n, kd.len())?;
         for i in 0..n {
             Error::check_positive(&format!("controller.kp[{i}]"), kp[i])?;
             Error::check_positive(&format!("controller.kd[{i}]"), kd[i])?;
         }
-        let data = Data::new(&model);
+        let data = Data::new(&robot.model);
         Ok(Self {
-            model,
+            robot: robot.clone(),
             data,
-            joints,
             kp,
             kd,
             mode,
@@ -93,16 +90,22 @@ impl PdGravity {
         &self.kd
     }
 
+    /// The controller's view of the robot.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
     /// The controller's model.
     #[must_use]
     pub fn model(&self) -> &Model {
-        &self.model
+        &self.robot.model
     }
 
     /// The controller's joint data.
     #[must_use]
     pub fn joints(&self) -> &[JointParams] {
-        &self.joints
+        &self.robot.joints
     }
 
     /// Set-point or tracking.
@@ -116,7 +119,8 @@ impl PdGravity {
     /// to compare with the gravity gradient bound (see the type docs).
     #[must_use]
     pub fn chain_stiffness(&self) -> f64 {
-        self.joints
+        self.robot
+            .joints
             .iter()
             .zip(self.kp.iter())
             .map(|(j, kp)| {
@@ -132,7 +136,7 @@ impl PdGravity {
 
 impl Controller for PdGravity {
     fn dof(&self) -> usize {
-        self.model.dof()
+        self.robot.model.dof()
     }
 
     fn reset(&mut self) {}
@@ -142,31 +146,28 @@ impl Controller for PdGravity {
         let e = input.estimate;
         let tracking = self.mode == PdMode::Tracking;
         let link = if tracking {
-            rnea(&self.model, &mut self.data, &r.q, &r.qd, &r.qdd)
+            rnea(&self.robot.model, &mut self.data, &r.q, &r.qd, &r.qdd)
         } else {
-            gravity(&self.model, &mut self.data, &r.q)
+            gravity(&self.robot.model, &mut self.data, &r.q)
         };
         let Ok(link) = link else {
             tau.fill(f64::NAN);
             return;
         };
-        for (i, j) in self.joints.iter().enumerate() {
-            let nn = j.gear_ratio;
+        for (i, j) in self.robot.joints.iter().enumerate() {
             let mut tl = link[i];
             if tracking {
                 tl += j.friction.force(r.qd[i]);
             }
-            let theta_d = match j.transmission {
-                Transmission::Elastic { stiffness } => nn * (r.q[i] + tl / stiffness),
-                Transmission::Rigid => nn * r.q[i],
-            };
+            let theta_d = j.motor_angle_for(r.q[i], tl);
             let (thd_d, thdd_d) = if tracking {
-                (nn * r.qd[i], nn * r.qdd[i])
+                (j.motor_side(r.qd[i]), j.motor_side(r.qdd[i]))
             } else {
                 (0.0, 0.0)
             };
-            let mut u =
-                self.kp[i] * (theta_d - e.theta[i]) + self.kd[i] * (thd_d - e.thetad[i]) + tl / nn;
+            let mut u = self.kp[i] * (theta_d - e.theta[i])
+                + self.kd[i] * (thd_d - e.thetad[i])
+                + j.motor_side_torque(tl);
             if tracking {
                 u += j.motor_inertia * thdd_d + j.motor_damping * thd_d;
             }

@@ -2,7 +2,7 @@
 //! (Spong, Khorasani & Kokotovic 1987).
 
 use flexjoint_core::{ControlInput, Controller, Error, JointParams};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model};
+use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
 use nalgebra::DVector;
 
 use crate::derivatives::{friction_along, TorqueCurve, DEFAULT_FD_STEP};
@@ -111,9 +111,8 @@ impl Default for CompositeOptions {
 /// [`SingularPerturbation::time_scales`] reports both.
 #[derive(Debug, Clone)]
 pub struct SingularPerturbation {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     gains: CompositeGains,
     options: CompositeOptions,
     k_inv: DVector<f64>,
@@ -126,8 +125,8 @@ pub struct SingularPerturbation {
 }
 
 impl SingularPerturbation {
-    /// The composite controller on `model` and `joints` (the controller's
-    /// view of the robot). Rigid joints are allowed (their deflection terms
+    /// The composite controller on `robot` (the controller's view of the
+    /// robot, cloned once). Rigid joints are allowed (their deflection terms
     /// vanish: `K⁻¹ = 0`).
     ///
     /// # Errors
@@ -135,11 +134,11 @@ impl SingularPerturbation {
     /// [`Error::InvalidParameter`] for invalid joint data, a gain that is
     /// not positive or a non-positive difference step.
     pub fn new(
-        model: Model,
-        joints: Vec<JointParams>,
+        robot: &Robot,
         gains: CompositeGains,
         options: CompositeOptions,
     ) -> Result<Self, Error> {
+        let (model, joints) = (&robot.model, &robot.joints);
         let n = model.dof();
         Error::check_len("controller joints", n, joints.len())?;
         let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
@@ -154,12 +153,11 @@ impl SingularPerturbation {
                 .iter()
                 .map(|j| j.stiffness().map_or(0.0, |k| 1.0 / k)),
         );
-        let data = Data::new(&model);
+        let data = Data::new(model);
         let z = || DVector::zeros(n);
         Ok(Self {
-            model,
+            robot: robot.clone(),
             data,
-            joints,
             gains,
             options,
             k_inv,
@@ -170,6 +168,24 @@ impl SingularPerturbation {
             ma: z(),
             bias: z(),
         })
+    }
+
+    /// The controller's view of the robot.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The controller's model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.robot.model
+    }
+
+    /// The controller's joint data.
+    #[must_use]
+    pub fn joints(&self) -> &[JointParams] {
+        &self.robot.joints
     }
 
     /// The gains.
@@ -193,14 +209,14 @@ impl SingularPerturbation {
     /// # Errors
     /// [`Error::DimensionMismatch`] for a wrongly sized `q`.
     pub fn time_scales(&mut self, q: &DVector<f64>) -> Result<Vec<(f64, f64, f64)>, Error> {
-        let n = self.model.dof();
+        let n = self.robot.model.dof();
         Error::check_len("q", n, q.len())?;
-        let m = flexjoint_model::crba(&self.model, &mut self.data, q)
+        let m = flexjoint_model::crba(&self.robot.model, &mut self.data, q)
             .map_err(|e| Error::Invalid(e.to_string()))?
             .clone();
         Ok((0..n)
             .map(|i| {
-                let j = &self.joints[i];
+                let j = &self.robot.joints[i];
                 let ws = self.gains.kp[i].sqrt().max(self.gains.kd[i] / 2.0);
                 let wf = elastic_frequency(j, m[(i, i)]);
                 let zeta = self.gains.kv[i] / (2.0 * j.gear_ratio * j.motor_inertia * wf);
@@ -210,7 +226,7 @@ impl SingularPerturbation {
     }
 
     fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {
-        let n = self.model.dof();
+        let n = self.robot.model.dof();
         let est = input.estimate;
         let r = input.reference;
         let (q, qd) = (&est.q, &est.qd);
@@ -223,13 +239,13 @@ impl SingularPerturbation {
             self.a_s4[i] =
                 r.q4[i] - g.kd[i] * (self.a_s3[i] - r.q3[i]) - g.kp[i] * (self.a_s[i] - r.qdd[i]);
         }
-        mass_matrix_and_bias(&self.model, &mut self.data, q, qd).ok()?;
+        mass_matrix_and_bias(&self.robot.model, &mut self.data, q, qd).ok()?;
         self.bias.copy_from(self.data.tau());
         mat_vec(self.data.mass_matrix(), &self.a_s, &mut self.ma);
         if self.options.manifold_correction {
             self.curve
                 .evaluate(
-                    &self.model,
+                    &self.robot.model,
                     &mut self.data,
                     q,
                     qd,
@@ -239,7 +255,7 @@ impl SingularPerturbation {
                 )
                 .ok()?;
         }
-        for (i, j) in self.joints.iter().enumerate() {
+        for (i, j) in self.robot.joints.iter().enumerate() {
             let nn = j.gear_ratio;
             let (f, f1, f2) = match self.options.friction {
                 FrictionCompensation::Reference => {
@@ -256,8 +272,9 @@ impl SingularPerturbation {
             } else {
                 (0.0, 0.0)
             };
-            let defl_rate = est.thetad[i] / nn - qd[i] - self.k_inv[i] * dz0;
-            let mut u = link / nn + j.motor_damping * est.thetad[i] - g.kv[i] * defl_rate
+            let defl_rate = j.deflection(qd[i], est.thetad[i]) - self.k_inv[i] * dz0;
+            let mut u = j.motor_side_torque(link) + j.motor_damping * est.thetad[i]
+                - g.kv[i] * defl_rate
                 + nn * j.motor_inertia * self.k_inv[i] * ddz0;
             if self.options.sigma_correction {
                 u -= est.sigma[i];
@@ -270,7 +287,7 @@ impl SingularPerturbation {
 
 impl Controller for SingularPerturbation {
     fn dof(&self) -> usize {
-        self.model.dof()
+        self.robot.model.dof()
     }
 
     fn reset(&mut self) {}

@@ -75,7 +75,7 @@ fn allocations(f: impl FnOnce()) -> usize {
 
 fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
     let n = robot.model.dof();
-    let (m, j) = (&robot.model, &robot.joints);
+    let m = &robot.model;
     let all = |x: f64| DVector::from_element(n, x);
     let mut out: Vec<(String, Box<dyn Controller>)> = Vec::new();
     for (name, adapt_gravity, form, projection) in [
@@ -100,8 +100,7 @@ fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
             .unwrap()
             .len();
         let c = AdaptiveController::new(
-            m.clone(),
-            j.clone(),
+            robot,
             AdaptiveGains {
                 lambda: all(5.0),
                 kd: all(2.0),
@@ -119,8 +118,7 @@ fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
         out.push((name.to_owned(), Box::new(c)));
     }
     let paper = AdaptiveController::new(
-        m.clone(),
-        j.clone(),
+        robot,
         AdaptiveGains {
             lambda: all(5.0),
             kd: all(100.0),
@@ -139,13 +137,12 @@ fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
     .unwrap();
     out.push(("adaptive (paper)".to_owned(), Box::new(paper)));
     for mode in [PdMode::SetPoint, PdMode::Tracking] {
-        let c = PdGravity::new(m.clone(), j.clone(), all(2e-3), all(1e-4), mode).unwrap();
+        let c = PdGravity::new(robot, all(2e-3), all(1e-4), mode).unwrap();
         out.push((format!("pd {mode:?}"), Box::new(c)));
     }
     for manifold_correction in [false, true] {
         let c = SingularPerturbation::new(
-            m.clone(),
-            j.clone(),
+            robot,
             CompositeGains {
                 kp: all(10.0),
                 kd: all(6.0),
@@ -167,7 +164,7 @@ fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
         ExactGains::with_integral_from_omega(&all(20.0)),
     ] {
         let integral = gains.ki.is_some();
-        let c = ExactTracking::new(m.clone(), j.clone(), gains, ExactOptions::default()).unwrap();
+        let c = ExactTracking::new(robot, gains, ExactOptions::default()).unwrap();
         out.push((format!("exact (integral {integral})"), Box::new(c)));
     }
     out

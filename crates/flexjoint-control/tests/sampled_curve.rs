@@ -302,8 +302,7 @@ fn adaptive_law_with_either_scheme_gives_the_same_torque() {
         .len();
     let make = |scheme, wind| {
         AdaptiveController::new(
-            robot.model.clone(),
-            robot.joints.clone(),
+            &robot,
             AdaptiveGains {
                 lambda: DVector::from_element(n, 5.0),
                 kd: DVector::from_element(n, 2.0),

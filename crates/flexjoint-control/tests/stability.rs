@@ -168,7 +168,7 @@ proptest! {
             .map(|t| from_roots([t.0, t.1, t.2, t.3])).collect();
         let col = |j: usize| DVector::from_iterator(3, k.iter().map(|c| c[j]));
         let gains = ExactGains { k3: col(0), k2: col(1), k1: col(2), k0: col(3), ki: None };
-        let mut c = ExactTracking::new(r.model.clone(), r.joints.clone(), gains, ExactOptions::default()).unwrap();
+        let mut c = ExactTracking::new(&r, gains, ExactOptions::default()).unwrap();
         let mut x0 = initial_on_reference(&r, &rcmm_reference());
         perturb(&r, &mut x0, &dq, &dqd);
         let cfg = Run { after: 0.0, duration: 6.0, step: 5e-4, ..Run::default() };
@@ -211,7 +211,7 @@ proptest! {
                 if z < 1.0 { z * ws } else { ws * (z - (z * z - 1.0).sqrt()) }
             })
             .fold(f64::INFINITY, f64::min);
-        let mut c = SingularPerturbation::new(r.model.clone(), r.joints.clone(),
+        let mut c = SingularPerturbation::new(r,
             CompositeGains { kp, kd, kv }, CompositeOptions::default()).unwrap();
         check_converges("composite", &mut c, &dq, &dqd, &[2e-2, 1e-2, 5e-4], rate,
             Converged::BelowFloor)?;
@@ -237,7 +237,7 @@ proptest! {
             kv[i] = 2.0 * u[i].2 * j.motor_inertia * wf[i];
         }
         let p = AdaptiveController::base_parameters_for(&r.model, false).unwrap().len();
-        let mut c = AdaptiveController::new(r.model.clone(), r.joints.clone(),
+        let mut c = AdaptiveController::new(r,
             AdaptiveGains { lambda, kd, kv, gamma: DMatrix::identity(p, p) * gamma },
             AdaptiveOptions {
                 friction: flexjoint_control::FrictionCompensation::Reference,
@@ -279,7 +279,7 @@ proptest! {
         prop_assert_eq!(p, dpi.len());
         let lambda = DVector::from_vec(lambda);
         let kd = DVector::from_vec(kd);
-        let mut c = AdaptiveController::new(r.model.clone(), r.joints.clone(),
+        let mut c = AdaptiveController::new(&r,
             AdaptiveGains {
                 lambda: lambda.clone(),
                 kd: kd.clone(),
@@ -365,8 +365,7 @@ fn set_point_case(
         let nn = j.gear_ratio;
         kd[i] = 2.0 * zeta[i] * (kp[i] * (m_max[i] + j.reflected_inertia())).sqrt() / nn;
     }
-    let mut c =
-        PdGravity::new(r.model.clone(), r.joints.clone(), kp, kd, PdMode::SetPoint).unwrap();
+    let mut c = PdGravity::new(r, kp, kd, PdMode::SetPoint).unwrap();
     prop_assert!(c.chain_stiffness() > alpha);
     let traj = Constant {
         position: q_d.clone(),

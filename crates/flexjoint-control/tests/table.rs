@@ -53,8 +53,7 @@ fn paper_gains(model: &Robot) -> AdaptiveController {
         .unwrap()
         .len();
     AdaptiveController::new(
-        model.model.clone(),
-        model.joints.clone(),
+        model,
         AdaptiveGains {
             lambda: v(&[5.0, 5.0, 5.0]),
             kd: v(&[100.0, 100.0, 100.0]),
@@ -69,8 +68,7 @@ fn paper_gains(model: &Robot) -> AdaptiveController {
 fn paper_law_documented_gains(model: &Robot) -> AdaptiveController {
     let c = adaptive_rcmm(model);
     AdaptiveController::new(
-        model.model.clone(),
-        model.joints.clone(),
+        model,
         c.gains().clone(),
         AdaptiveOptions {
             projection: c.options().projection.clone(),
@@ -217,8 +215,7 @@ fn measured_table() {
     );
     let sp = sp_rcmm(&model);
     let sp_plain = SingularPerturbation::new(
-        model.model.clone(),
-        model.joints.clone(),
+        &model,
         sp.gains().clone(),
         CompositeOptions {
             manifold_correction: false,
@@ -315,8 +312,7 @@ fn compute_cost() {
             .len();
         let ad = |o: AdaptiveOptions| {
             AdaptiveController::new(
-                robot.model.clone(),
-                robot.joints.clone(),
+                robot,
                 AdaptiveGains {
                     lambda: all(5.0),
                     kd: all(2.0),
@@ -340,8 +336,7 @@ fn compute_cost() {
                 "pd (tracking)",
                 Box::new(
                     flexjoint_control::PdGravity::new(
-                        robot.model.clone(),
-                        robot.joints.clone(),
+                        robot,
                         all(2e-3),
                         all(1e-4),
                         PdMode::Tracking,
@@ -353,8 +348,7 @@ fn compute_cost() {
                 "singular perturbation (with correction)",
                 Box::new(
                     SingularPerturbation::new(
-                        robot.model.clone(),
-                        robot.joints.clone(),
+                        robot,
                         flexjoint_control::CompositeGains {
                             kp: all(10.0),
                             kd: all(6.0),
@@ -369,8 +363,7 @@ fn compute_cost() {
                 "singular perturbation (without correction)",
                 Box::new(
                     SingularPerturbation::new(
-                        robot.model.clone(),
-                        robot.joints.clone(),
+                        robot,
                         flexjoint_control::CompositeGains {
                             kp: all(10.0),
                             kd: all(6.0),

@@ -10,6 +10,7 @@ use flexjoint_control::{
     AdaptiveController, AdaptiveGains, AdaptiveOptions, CompositeGains, CompositeOptions,
     ExactGains, ExactOptions, ExactTracking, Projection, SingularPerturbation,
 };
+use flexjoint_model::Robot;
 use nalgebra::{DMatrix, DVector};
 
 fn v(x: &[f64]) -> DVector<f64> {
@@ -27,7 +28,7 @@ fn adaptive_gains(p: usize) -> AdaptiveGains {
 
 fn adaptive_error(gains: AdaptiveGains, options: AdaptiveOptions) -> String {
     let r = rcmm(1.0);
-    AdaptiveController::new(r.model, r.joints, gains, options)
+    AdaptiveController::new(&r, gains, options)
         .map(|_| ())
         .unwrap_err()
         .to_string()
@@ -40,13 +41,7 @@ fn adaptive_settings_are_validated() {
         .unwrap()
         .len();
     assert_eq!(p, 10);
-    assert!(AdaptiveController::new(
-        r.model.clone(),
-        r.joints.clone(),
-        adaptive_gains(p),
-        AdaptiveOptions::default()
-    )
-    .is_ok());
+    assert!(AdaptiveController::new(&r, adaptive_gains(p), AdaptiveOptions::default()).is_ok());
 
     let mut g = adaptive_gains(p);
     g.lambda = v(&[1.0, 2.0]);
@@ -110,8 +105,10 @@ fn adaptive_settings_are_validated() {
     assert!(e.contains("the nominal value must lie in"), "{e}");
 
     let e = AdaptiveController::new(
-        r.model.clone(),
-        r.joints[..2].to_vec(),
+        &Robot {
+            joints: r.joints[..2].to_vec(),
+            ..r.clone()
+        },
         adaptive_gains(p),
         AdaptiveOptions::default(),
     )
@@ -130,7 +127,7 @@ fn composite_settings_are_validated() {
         kv: v(&[0.127, 0.0186, 0.363]),
     };
     let build = |g: CompositeGains, o: CompositeOptions| {
-        SingularPerturbation::new(r.model.clone(), r.joints.clone(), g, o)
+        SingularPerturbation::new(&r, g, o)
             .map(|_| ())
             .map_err(|e| e.to_string())
     };
@@ -163,7 +160,7 @@ fn exact_settings_are_validated() {
     let r = rcmm(1.0);
     let ok = ExactGains::from_omega(&DVector::from_element(3, 20.0));
     let build = |rb: &flexjoint_model::Robot, g: ExactGains, o: ExactOptions| {
-        ExactTracking::new(rb.model.clone(), rb.joints.clone(), g, o)
+        ExactTracking::new(rb, g, o)
             .map(|_| ())
             .map_err(|e| e.to_string())
     };

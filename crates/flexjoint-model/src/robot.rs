@@ -94,6 +94,24 @@ struct JointToml {
     friction: Stribeck,
 }
 
+impl Robot {
+    /// A robot from a rigid-body model and one [`JointParams`] per
+    /// generalized coordinate, named after the model and read from no file
+    /// (`source` empty): for robots built in code, or variants of a robot
+    /// read from a file (e.g. with other friction data). The joint data are
+    /// not checked here; the plants, observers and controllers built on the
+    /// robot check them.
+    #[must_use]
+    pub fn from_parts(model: Model, joints: Vec<JointParams>) -> Self {
+        Self {
+            name: model.name().to_owned(),
+            model,
+            joints,
+            source: PathBuf::new(),
+        }
+    }
+}
+
 /// Renders a TOML parse or schema error as one line: line, column, the
 /// text of that line (which names the key or table) and the message.
 #[must_use]

@@ -1,7 +1,7 @@
 //! Extended Kalman filter on the full flexible model.
 
-use flexjoint_core::{Error, Estimate, JointParams, Measurement, Observer};
-use flexjoint_model::Model;
+use flexjoint_core::{Error, Estimate, Measurement, Observer};
+use flexjoint_model::Robot;
 use nalgebra::{DMatrix, DVector};
 
 use crate::flex::{FlexModel, Layout};
@@ -137,15 +137,15 @@ fn eval_into(
 }
 
 impl Ekf {
-    /// An EKF on `model`/`joints`; `extended` adds the disturbance states;
+    /// An EKF on `robot` (the observer's view of the robot, cloned once);
+    /// `extended` adds the disturbance states;
     /// `q0` (link positions) sets the number of RK4 sub-steps for `period`.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for negative noise densities or
     /// non-positive standard deviations; errors of invalid joint data.
     pub fn new(
-        model: Model,
-        joints: Vec<JointParams>,
+        robot: &Robot,
         noise: &EkfNoise,
         extended: bool,
         q0: &DVector<f64>,
@@ -153,9 +153,9 @@ impl Ekf {
     ) -> Result<Self, Error> {
         noise.validate()?;
         Error::check_positive("observer period", period)?;
-        let n = model.dof();
+        let n = robot.model.dof();
         Error::check_len("ekf operating point", n, q0.len())?;
-        let mut fm = FlexModel::new(model, joints)?;
+        let mut fm = FlexModel::new(robot)?;
         let layout = fm.layout().clone();
         let d = layout.dim();
         let dim = d + if extended { n } else { 0 };
@@ -209,9 +209,7 @@ impl Ekf {
         for i in 0..n {
             x0[i] = q0[i];
             if let Some(s) = layout.slot(i) {
-                let j = &fm.joints()[i];
-                let k = j.stiffness().unwrap_or(1.0);
-                x0[2 * n + s] = j.gear_ratio * (q0[i] + g[i] / k);
+                x0[2 * n + s] = fm.joints()[i].motor_angle_for(q0[i], g[i]);
             }
         }
         let tau = DVector::zeros(n);

@@ -1,7 +1,7 @@
 //! The observer's model of the robot: paper eq. (1) in reduced coordinates.
 
-use flexjoint_core::{Error, Estimate, JointParams, Transmission};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model};
+use flexjoint_core::{Error, Estimate, JointParams};
+use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
 use nalgebra::{DMatrix, DVector};
 
 use crate::linalg::cholesky_solve_in_place;
@@ -145,9 +145,8 @@ impl Layout {
 /// Cholesky solve, and allocates nothing.
 #[derive(Debug, Clone)]
 pub struct FlexModel {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     ratio: Vec<f64>,
     layout: Layout,
     m: DMatrix<f64>,
@@ -157,23 +156,23 @@ pub struct FlexModel {
 }
 
 impl FlexModel {
-    /// The model of `model` with per-joint data `joints`.
+    /// The model of `robot` (its rigid-body model and per-joint data; the
+    /// robot is cloned once).
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for a wrong number of joints,
     /// [`Error::InvalidParameter`] for invalid joint data.
-    pub fn new(model: Model, joints: Vec<JointParams>) -> Result<Self, Error> {
-        let n = model.dof();
-        Error::check_len("observer model joints", n, joints.len())?;
-        for (j, name) in joints.iter().zip(model.joint_names()) {
+    pub fn new(robot: &Robot) -> Result<Self, Error> {
+        let n = robot.model.dof();
+        Error::check_len("observer model joints", n, robot.joints.len())?;
+        for (j, name) in robot.joints.iter().zip(robot.model.joint_names()) {
             j.validate(name)?;
         }
-        let layout = Layout::new(&joints);
+        let layout = Layout::new(&robot.joints);
         Ok(Self {
-            data: Data::new(&model),
-            ratio: joints.iter().map(|j| j.gear_ratio).collect(),
-            model,
-            joints,
+            data: Data::new(&robot.model),
+            ratio: robot.joints.iter().map(|j| j.gear_ratio).collect(),
+            robot: robot.clone(),
             layout,
             m: DMatrix::zeros(n, n),
             rhs: DVector::zeros(n),
@@ -188,16 +187,22 @@ impl FlexModel {
         &self.layout
     }
 
+    /// The robot the model describes.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
     /// The rigid-body model.
     #[must_use]
     pub fn model(&self) -> &Model {
-        &self.model
+        &self.robot.model
     }
 
     /// Joint data.
     #[must_use]
     pub fn joints(&self) -> &[JointParams] {
-        &self.joints
+        &self.robot.joints
     }
 
     /// Gear ratios per joint.
@@ -222,28 +227,26 @@ impl FlexModel {
             self.q[i] = x[i];
             self.qd[i] = x[n + i];
         }
-        if mass_matrix_and_bias(&self.model, &mut self.data, &self.q, &self.qd).is_err() {
+        if mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.q, &self.qd).is_err() {
             return false;
         }
         self.m.copy_from(self.data.mass_matrix());
         let bias = self.data.tau();
-        for (i, jp) in self.joints.iter().enumerate() {
+        for (i, jp) in self.robot.joints.iter().enumerate() {
             let v = x[n + i];
             let mut r = -bias[i] - jp.friction.force(v);
             let u = tau[i] + sigma[i];
-            match (jp.transmission, self.layout.slot[i]) {
-                (Transmission::Elastic { stiffness }, Some(s)) => {
-                    let tk = stiffness * (x[2 * n + s] / jp.gear_ratio - x[i]);
+            // the layout gives every elastic joint a slot, and only those
+            match self.layout.slot[i] {
+                Some(s) => {
+                    let tk = jp.spring(x[i], x[2 * n + s]);
                     r += tk;
                     dx[2 * n + s] = x[2 * n + m + s];
-                    dx[2 * n + m + s] =
-                        (u - jp.motor_damping * x[2 * n + m + s] - tk / jp.gear_ratio)
-                            / jp.motor_inertia;
+                    dx[2 * n + m + s] = jp.motor_acceleration(u, x[2 * n + m + s], tk);
                 }
-                _ => {
-                    let nn = jp.gear_ratio;
-                    self.m[(i, i)] += nn * nn * jp.motor_inertia;
-                    r += nn * u - nn * nn * jp.motor_damping * v;
+                None => {
+                    self.m[(i, i)] += jp.reflected_inertia();
+                    r += jp.rigid_drive(u, v);
                 }
             }
             self.rhs[i] = r;

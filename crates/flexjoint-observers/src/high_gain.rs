@@ -1,8 +1,8 @@
 //! The extended high-gain observer of paper eq. (6) and the plain
 //! high-gain observer, discretised for a sampled controller.
 
-use flexjoint_core::{Error, Estimate, JointParams, Measurement, Observer, Transmission};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model};
+use flexjoint_core::{Error, Estimate, JointParams, Measurement, Observer};
+use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
 use nalgebra::{DMatrix, DVector};
 
 use crate::flex::Layout;
@@ -96,21 +96,20 @@ struct Channel {
 /// use flexjoint_observers::{HighGain, HighGainGains};
 /// # let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../");
 /// let robot = Robot::from_file(format!("{root}robots/single-link/single-link.toml"))?;
-/// let mut obs = HighGain::ehgo(robot.model.clone(), robot.joints.clone(), &HighGainGains::paper())?;
+/// let mut obs = HighGain::ehgo(&robot, &HighGainGains::paper())?;
 /// let y = Measurement::zeros(1);
 /// obs.reset(&y);
 /// obs.update(&y, &nalgebra::DVector::zeros(1), 1e-3);
 /// assert_eq!(obs.estimate().qd[0], 0.0); // at rest, hanging: nothing to correct
 /// // non-Hurwitz gains are rejected
 /// let bad = HighGainGains { beta: vec![1.0, 1.0, 2.0], ..HighGainGains::paper() };
-/// assert!(HighGain::ehgo(robot.model.clone(), robot.joints.clone(), &bad).is_err());
+/// assert!(HighGain::ehgo(&robot, &bad).is_err());
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug, Clone)]
 pub struct HighGain {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     layout: Layout,
     extended: bool,
     gains: HighGainGains,
@@ -126,38 +125,27 @@ pub struct HighGain {
 }
 
 impl HighGain {
-    /// The extended high-gain observer (with σ̂), `beta` of length 3.
+    /// The extended high-gain observer (with σ̂), `beta` of length 3, on
+    /// `robot` (the observer's view of the robot; cloned once).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for `ε ≤ 0`, [`Error::Invalid`] for gains
     /// whose polynomial is not Hurwitz or of the wrong degree, and errors
     /// of invalid joint data.
-    pub fn ehgo(
-        model: Model,
-        joints: Vec<JointParams>,
-        gains: &HighGainGains,
-    ) -> Result<Self, Error> {
-        Self::new(model, joints, gains, true)
+    pub fn ehgo(robot: &Robot, gains: &HighGainGains) -> Result<Self, Error> {
+        Self::new(robot, gains, true)
     }
 
-    /// The high-gain observer without σ̂, `beta` of length 2.
+    /// The high-gain observer without σ̂, `beta` of length 2, on `robot`.
     ///
     /// # Errors
     /// As [`HighGain::ehgo`].
-    pub fn hgo(
-        model: Model,
-        joints: Vec<JointParams>,
-        gains: &HighGainGains,
-    ) -> Result<Self, Error> {
-        Self::new(model, joints, gains, false)
+    pub fn hgo(robot: &Robot, gains: &HighGainGains) -> Result<Self, Error> {
+        Self::new(robot, gains, false)
     }
 
-    fn new(
-        model: Model,
-        joints: Vec<JointParams>,
-        gains: &HighGainGains,
-        extended: bool,
-    ) -> Result<Self, Error> {
+    fn new(robot: &Robot, gains: &HighGainGains, extended: bool) -> Result<Self, Error> {
+        let (model, joints) = (&robot.model, &robot.joints);
         let n = model.dof();
         Error::check_len("observer joints", n, joints.len())?;
         for (j, name) in joints.iter().zip(model.joint_names()) {
@@ -192,11 +180,10 @@ impl HighGain {
                 c3: b3 / (e * e * e),
             });
         }
-        let layout = Layout::new(&joints);
+        let layout = Layout::new(joints);
         Ok(Self {
-            data: Data::new(&model),
-            model,
-            joints,
+            data: Data::new(model),
+            robot: robot.clone(),
             layout,
             extended,
             gains: gains.clone(),
@@ -229,10 +216,22 @@ impl HighGain {
         &self.epsilon
     }
 
+    /// The observer's view of the robot.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The observer's rigid-body model.
+    #[must_use]
+    pub fn model(&self) -> &Model {
+        &self.robot.model
+    }
+
     /// The observer's joint data.
     #[must_use]
     pub fn joints(&self) -> &[JointParams] {
-        &self.joints
+        &self.robot.joints
     }
 
     /// Continuous-time poles of the correction channels of joint `i`
@@ -245,7 +244,7 @@ impl HighGain {
         i: usize,
     ) -> (Vec<nalgebra::Complex<f64>>, Vec<nalgebra::Complex<f64>>) {
         let e = self.epsilon[i];
-        let rigid_ext = self.extended && !self.joints[i].is_elastic();
+        let rigid_ext = self.extended && !self.robot.joints[i].is_elastic();
         let link_poly = if rigid_ext {
             &self.gains.beta
         } else {
@@ -257,7 +256,7 @@ impl HighGain {
                 .map(|z| z / e)
                 .collect()
         };
-        let motor = if self.joints[i].is_elastic() {
+        let motor = if self.robot.joints[i].is_elastic() {
             scale(&self.gains.beta)
         } else {
             Vec::new()
@@ -275,13 +274,13 @@ impl HighGain {
     /// Returns `(k_link, k_motor)` (`k_motor = 0` for a rigid joint).
     #[must_use]
     pub fn peaking_constants(&self, i: usize) -> (f64, f64) {
-        let rigid_ext = self.extended && !self.joints[i].is_elastic();
+        let rigid_ext = self.extended && !self.robot.joints[i].is_elastic();
         let link = if rigid_ext {
             &self.gains.beta
         } else {
             &self.gains.alpha
         };
-        let motor = if self.joints[i].is_elastic() {
+        let motor = if self.robot.joints[i].is_elastic() {
             sup_exp_norm(&self.gains.beta)
         } else {
             0.0
@@ -291,10 +290,12 @@ impl HighGain {
 
     /// One update; see the type's documentation for the scheme.
     fn step(&mut self, y: &Measurement, tau: &DVector<f64>, h: f64) {
-        if mass_matrix_and_bias(&self.model, &mut self.data, &self.est.q, &self.est.qd).is_err() {
+        if mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.est.q, &self.est.qd)
+            .is_err()
+        {
             return;
         }
-        let n = self.joints.len();
+        let n = self.robot.joints.len();
         self.a.copy_from(self.data.mass_matrix());
         // plain slices in the per-joint loops (the matrix column-major)
         let bias = self.data.tau().as_slice();
@@ -311,32 +312,25 @@ impl HighGain {
                 est.sigma.as_slice(),
             );
             // prediction of the velocities
-            for (i, jp) in self.joints.iter().enumerate() {
+            for (i, jp) in self.robot.joints.iter().enumerate() {
                 let v = qd[i];
                 let (f, slope) = force_and_slope(&jp.friction, v);
                 let mut r = -bias[i] - f;
                 let mut d = slope.max(0.0);
                 let ii = i + i * n;
-                match jp.transmission {
-                    Transmission::Elastic { stiffness } => {
-                        let nn = jp.gear_ratio;
-                        let tk = stiffness * (theta[i] / nn - q[i]);
-                        r += tk;
-                        let j = jp.motor_inertia;
-                        let acc = (tau[i] + sigma[i] - tk / nn) / j;
-                        self.motor_pred[i] =
-                            (thetad[i] + h * acc) / (1.0 + h * jp.motor_damping / j);
-                        self.reflected[i] = j;
-                    }
-                    Transmission::Rigid => {
-                        let nn = jp.gear_ratio;
-                        a[ii] += nn * nn * jp.motor_inertia;
-                        self.reflected[i] = a[ii] / nn;
-                        r += nn * (tau[i] + sigma[i]);
-                        d += nn * nn * jp.motor_damping;
-                        // the damping is implicit: its explicit part is −D v, added back below
-                        r -= nn * nn * jp.motor_damping * v;
-                    }
+                if jp.is_elastic() {
+                    let tk = jp.spring(q[i], theta[i]);
+                    r += tk;
+                    self.motor_pred[i] =
+                        jp.motor_velocity_step(thetad[i], tau[i] + sigma[i], tk, h);
+                    self.reflected[i] = jp.motor_inertia;
+                } else {
+                    a[ii] += jp.reflected_inertia();
+                    self.reflected[i] = a[ii] / jp.gear_ratio;
+                    r += jp.link_side_torque(tau[i] + sigma[i]);
+                    d += jp.reflected_damping();
+                    // the damping is implicit: its explicit part is −D v, added back below
+                    r -= jp.reflected_damping() * v;
                 }
                 a[ii] += h * d;
                 rhs[i] = h * r;
@@ -356,7 +350,7 @@ impl HighGain {
         );
         // prediction of the positions with the new velocities, then the
         // correction with the innovation of the predicted positions
-        for (i, jp) in self.joints.iter().enumerate() {
+        for (i, jp) in self.robot.joints.iter().enumerate() {
             let qd_pred = qd[i] + rhs[i];
             let q_pred = q[i] + h * qd_pred;
             let e1 = yq[i] - q_pred;
@@ -377,8 +371,8 @@ impl HighGain {
                 if self.extended {
                     sigma[i] += h * l.c3 * self.reflected[i] * e1;
                 }
-                theta[i] = jp.gear_ratio * q[i];
-                thetad[i] = jp.gear_ratio * qd[i];
+                theta[i] = jp.motor_side(q[i]);
+                thetad[i] = jp.motor_side(qd[i]);
             }
         }
     }
@@ -461,13 +455,13 @@ impl Observer for HighGain {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        for (i, jp) in self.joints.iter().enumerate() {
+        for (i, jp) in self.robot.joints.iter().enumerate() {
             self.est.q[i] = y.q[i];
             self.est.qd[i] = 0.0;
             self.est.theta[i] = if jp.is_elastic() {
                 y.theta[i]
             } else {
-                jp.gear_ratio * y.q[i]
+                jp.motor_side(y.q[i])
             };
             self.est.thetad[i] = 0.0;
             self.est.sigma[i] = 0.0;
@@ -499,7 +493,7 @@ impl StateObserver for HighGain {
     }
 
     fn set_state(&mut self, x: &[f64]) {
-        let ratio: Vec<f64> = self.joints.iter().map(|j| j.gear_ratio).collect();
+        let ratio: Vec<f64> = self.robot.joints.iter().map(|j| j.gear_ratio).collect();
         self.layout.unpack(x, &ratio, &mut self.est);
         if self.extended {
             let d = self.layout.dim();

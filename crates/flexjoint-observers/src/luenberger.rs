@@ -2,7 +2,7 @@
 //! point, discretised exactly, with gains by pole placement.
 
 use flexjoint_core::{Error, Estimate, FlexState, JointParams, Measurement, Observer, Stribeck};
-use flexjoint_model::Model;
+use flexjoint_model::Robot;
 use nalgebra::{DMatrix, DVector};
 
 use crate::flex::{FlexModel, Layout};
@@ -105,7 +105,7 @@ pub struct Luenberger {
 }
 
 impl Luenberger {
-    /// Linearises `model`/`joints` (the observer's view of the robot) at
+    /// Linearises `robot` (the observer's view of the robot) at
     /// `operating_point` (velocities are taken as zero) and places the
     /// poles for the sample period `period`.
     ///
@@ -115,17 +115,17 @@ impl Luenberger {
     /// cannot be evaluated at the operating point or the placement is
     /// singular.
     pub fn new(
-        model: Model,
-        joints: Vec<JointParams>,
+        robot: &Robot,
         operating_point: &FlexState,
         poles: &LuenbergerPoles,
         period: f64,
     ) -> Result<Self, Error> {
         poles.validate()?;
         Error::check_positive("observer period", period)?;
-        let n = model.dof();
+        let n = robot.model.dof();
         operating_point.check_dof(n)?;
-        let linear_friction: Vec<JointParams> = joints
+        let linear_friction: Vec<JointParams> = robot
+            .joints
             .iter()
             .map(|j| JointParams {
                 friction: Stribeck {
@@ -136,7 +136,10 @@ impl Luenberger {
                 ..*j
             })
             .collect();
-        let mut fm = FlexModel::new(model, linear_friction)?;
+        let mut fm = FlexModel::new(&Robot {
+            joints: linear_friction,
+            ..robot.clone()
+        })?;
         let layout = fm.layout().clone();
         let d = layout.dim();
         let mut at = Estimate::zeros(n);

@@ -27,7 +27,7 @@ fn friction_slope_at_rest_is_stable_only_when_taken_implicitly() {
         "explicit Euler would be stable"
     );
     // the scheme of HighGain: the error map at rest is a contraction
-    let obs = HighGain::ehgo(r.model.clone(), r.joints.clone(), &HighGainGains::paper()).unwrap();
+    let obs = HighGain::ehgo(&r, &HighGainGains::paper()).unwrap();
     let mut x = FlexState::zeros(3);
     x.q.copy_from(&q0);
     let mut tau = DVector::zeros(3);
@@ -65,8 +65,7 @@ fn velocity_error(period: f64) -> (f64, f64) {
     )
     .unwrap();
     plant.reset(&FlexState::zeros(1)).unwrap();
-    let mut obs =
-        HighGain::ehgo(r.model.clone(), r.joints.clone(), &HighGainGains::paper()).unwrap();
+    let mut obs = HighGain::ehgo(&r, &HighGainGains::paper()).unwrap();
     let mut y = Measurement::zeros(1);
     plant.measure(&mut y);
     obs.reset(&y);

@@ -79,24 +79,21 @@ fn observer_updates_do_not_allocate() {
         "/../../robots/rcmm/rcmm.toml"
     ))
     .unwrap();
-    let (m, j) = (robot.model.clone(), robot.joints.clone());
-    let mut ehgo = HighGain::ehgo(m.clone(), j.clone(), &HighGainGains::paper()).unwrap();
+    let mut ehgo = HighGain::ehgo(&robot, &HighGainGains::paper()).unwrap();
     assert_eq!(updates(&mut ehgo), 0, "ehgo");
     let hgo_gains = HighGainGains {
         beta: vec![6.0, 11.0],
         ..HighGainGains::paper()
     };
-    let mut hgo = HighGain::hgo(m.clone(), j.clone(), &hgo_gains).unwrap();
+    let mut hgo = HighGain::hgo(&robot, &hgo_gains).unwrap();
     assert_eq!(updates(&mut hgo), 0, "hgo");
     let mut x0 = FlexState::zeros(3);
     x0.q[2] = 0.05;
     x0.theta[2] = 100.0;
-    let mut lu =
-        Luenberger::new(m.clone(), j.clone(), &x0, &LuenbergerPoles::paper(), 1e-3).unwrap();
+    let mut lu = Luenberger::new(&robot, &x0, &LuenbergerPoles::paper(), 1e-3).unwrap();
     assert_eq!(updates(&mut lu), 0, "luenberger");
     let mut ekf = Ekf::new(
-        m,
-        j,
+        &robot,
         &EkfNoise::with_encoders(1e-5, 1e-3),
         true,
         &x0.q,

@@ -3,7 +3,7 @@
 use std::cell::Cell;
 use std::rc::Rc;
 
-use flexjoint_core::{Error, FlexState, JointParams, Plant, Transmission};
+use flexjoint_core::{Error, FlexState, JointParams, Plant};
 use flexjoint_model::{JointKind, Robot};
 use nalgebra::{DVector, Vector3};
 use rapier3d_f64::math::{Pose, Vector};
@@ -341,8 +341,7 @@ impl RapierPlant {
             }
             j.dof = l.assembly_id();
             if !j.params.is_elastic() {
-                let n = j.params.gear_ratio;
-                mb.armature_mut()[j.dof] = n * n * j.params.motor_inertia;
+                mb.armature_mut()[j.dof] = j.params.reflected_inertia();
             }
         }
         let (mb, _) = self
@@ -428,12 +427,7 @@ impl RapierPlant {
     }
 
     fn motor_friction(&self, i: usize, thd: f64) -> f64 {
-        let fc = self.motor_coulomb[i];
-        if fc == 0.0 {
-            0.0
-        } else {
-            fc * (thd / self.motor_smoothing[i]).tanh()
-        }
+        flexjoint_core::motor_coulomb_friction(self.motor_coulomb[i], self.motor_smoothing[i], thd)
     }
 
     /// Reads q, q̇ from the multibody into the state (θ = N q for rigid
@@ -460,9 +454,8 @@ impl RapierPlant {
             };
             self.state.qd[i] = v[j.dof];
             if !j.params.is_elastic() {
-                let n = j.params.gear_ratio;
-                self.state.theta[i] = n * self.state.q[i];
-                self.state.thetad[i] = n * self.state.qd[i];
+                self.state.theta[i] = j.params.motor_side(self.state.q[i]);
+                self.state.thetad[i] = j.params.motor_side(self.state.qd[i]);
             }
         }
     }
@@ -580,12 +573,11 @@ impl RapierPlant {
                 let p = &j.params;
                 let v0 = self.state.qd[i];
                 let slope = p.friction.derivative(v0).max(0.0);
-                let n2 = p.gear_ratio * p.gear_ratio;
                 mb.damping_mut()[j.dof] = slope
                     + if p.is_elastic() {
                         0.0
                     } else {
-                        n2 * p.motor_damping
+                        p.reflected_damping()
                     };
             }
         }
@@ -602,17 +594,14 @@ impl RapierPlant {
             let slope = p.friction.derivative(qd).max(0.0);
             let friction = p.friction.force(qd) - slope * qd;
             let mut gen = self.link_disturbance[i] - friction;
-            match p.transmission {
-                Transmission::Elastic { stiffness } => {
-                    let tk = stiffness * (th / p.gear_ratio - q);
-                    self.springs[i] = tk;
-                    gen += tk;
-                }
-                Transmission::Rigid => {
-                    let u = self.tau[i] + self.motor_disturbance[i]
-                        - self.motor_friction(i, p.gear_ratio * qd);
-                    gen += p.gear_ratio * u;
-                }
+            if p.is_elastic() {
+                let tk = p.spring(q, th);
+                self.springs[i] = tk;
+                gen += tk;
+            } else {
+                let u = self.tau[i] + self.motor_disturbance[i]
+                    - self.motor_friction(i, p.motor_side(qd));
+                gen += p.link_side_torque(u);
             }
             self.apply_joint_force(i, gen);
         }
@@ -632,8 +621,7 @@ impl RapierPlant {
             if p.is_elastic() {
                 let thd = self.state.thetad[i];
                 let u = self.tau[i] + self.motor_disturbance[i] - self.motor_friction(i, thd);
-                let acc = (u - tk / p.gear_ratio) / p.motor_inertia;
-                let thd_new = (thd + h * acc) / (1.0 + h * p.motor_damping / p.motor_inertia);
+                let thd_new = p.motor_velocity_step(thd, u, tk, h);
                 self.state.thetad[i] = thd_new;
                 self.state.theta[i] += h * thd_new;
             }
@@ -803,9 +791,8 @@ impl Plant for RapierPlant {
         self.state.copy_from(initial);
         for (i, j) in self.joints.iter().enumerate() {
             if !j.params.is_elastic() {
-                let g = j.params.gear_ratio;
-                self.state.theta[i] = g * initial.q[i];
-                self.state.thetad[i] = g * initial.qd[i];
+                self.state.theta[i] = j.params.motor_side(initial.q[i]);
+                self.state.thetad[i] = j.params.motor_side(initial.qd[i]);
             }
         }
         self.t = 0.0;

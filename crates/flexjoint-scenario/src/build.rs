@@ -292,8 +292,7 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
     let controller: Box<dyn Controller> = match &scenario.controller {
         ControllerConfig::Pd { kp, kd, mode } => Box::new(
             PdGravity::new(
-                model_robot.model.clone(),
-                model_robot.joints.clone(),
+                &model_robot,
                 expand(kp, "controller.kp", n, source)?,
                 expand(kd, "controller.kd", n, source)?,
                 *mode,
@@ -313,12 +312,7 @@ pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, Scen
             phase: expand(phase, "controller.phase", n, source)?,
             offset: expand(offset, "controller.offset", n, source)?,
             feedforward: (*gravity_feedforward || *friction_feedforward).then(|| {
-                ModelFeedforward::new(
-                    model_robot.model.clone(),
-                    model_robot.joints.clone(),
-                    *gravity_feedforward,
-                    *friction_feedforward,
-                )
+                ModelFeedforward::new(&model_robot, *gravity_feedforward, *friction_feedforward)
             }),
         }),
         ControllerConfig::Adaptive(c) => crate::controllers::adaptive(c, &model_robot, source)?,
@@ -444,8 +438,6 @@ pub fn model_observer(
 ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
     let n = model_robot.model.dof();
     let err = |e: flexjoint_core::Error| input(format!("{source}: {e}"));
-    let model = || model_robot.model.clone();
-    let joints = || model_robot.joints.clone();
     Ok(match cfg {
         ObserverConfig::None | ObserverConfig::Difference => None,
         ObserverConfig::Ehgo {
@@ -466,13 +458,9 @@ pub fn model_observer(
                 beta: beta.clone(),
             };
             if matches!(cfg, ObserverConfig::Ehgo { .. }) {
-                Some(Box::new(
-                    HighGain::ehgo(model(), joints(), &gains).map_err(err)?,
-                ))
+                Some(Box::new(HighGain::ehgo(model_robot, &gains).map_err(err)?))
             } else {
-                Some(Box::new(
-                    HighGain::hgo(model(), joints(), &gains).map_err(err)?,
-                ))
+                Some(Box::new(HighGain::hgo(model_robot, &gains).map_err(err)?))
             }
         }
         ObserverConfig::Luenberger {
@@ -493,7 +481,7 @@ pub fn model_observer(
                 motor: pair(motor_poles, "observer.motor_poles")?,
             };
             Some(Box::new(
-                Luenberger::new(model(), joints(), initial, &poles, period).map_err(err)?,
+                Luenberger::new(model_robot, initial, &poles, period).map_err(err)?,
             ))
         }
         ObserverConfig::Ekf {
@@ -535,8 +523,7 @@ pub fn model_observer(
                 noise.p0 = [v[0], v[1], v[2], v[3]];
             }
             Some(Box::new(
-                Ekf::new(model(), joints(), &noise, *disturbance, &initial.q, period)
-                    .map_err(err)?,
+                Ekf::new(model_robot, &noise, *disturbance, &initial.q, period).map_err(err)?,
             ))
         }
     })

@@ -619,8 +619,11 @@ fn linearise(
             ..*j
         })
         .collect();
-    let plant = NativePlant::from_parts(model.clone(), frictionless, IntegratorConfig::default())
-        .map_err(|e| e.to_string())?;
+    let plant = NativePlant::new(
+        &flexjoint_model::Robot::from_parts(model.clone(), frictionless),
+        IntegratorConfig::default(),
+    )
+    .map_err(|e| e.to_string())?;
     let v0 = &ctx.initial.qd;
     let d0 = DVector::from_fn(n, |i, _| -joints[i].friction.force(v0[i]));
     let mut ev = Evaluator {
@@ -2061,8 +2064,7 @@ fn tomei_findings(built: &Built, out: &mut Vec<Finding>) {
         return;
     };
     let pd = match PdGravity::new(
-        built.model_robot.model.clone(),
-        built.model_robot.joints.clone(),
+        &built.model_robot,
         DVector::from_vec(kp),
         DVector::from_vec(kd),
         *mode,
@@ -2445,8 +2447,7 @@ mod tests {
         let robot = rcmm();
         let n = 3;
         let mut pd = PdGravity::new(
-            robot.model.clone(),
-            robot.joints.clone(),
+            &robot,
             DVector::from_row_slice(&[1e-5, 1e-5, 5e-3]),
             DVector::from_row_slice(&[1e-5, 1e-5, 7.5e-5]),
             flexjoint_control::PdMode::SetPoint,

@@ -244,8 +244,7 @@ pub fn adaptive(
         fd_step: c.fd_step,
     };
     Ok(Box::new(
-        AdaptiveController::new(robot.model.clone(), robot.joints.clone(), gains, options)
-            .map_err(component(source))?,
+        AdaptiveController::new(robot, gains, options).map_err(component(source))?,
     ))
 }
 
@@ -271,8 +270,7 @@ pub fn composite(
         sigma_correction: c.sigma_correction,
     };
     Ok(Box::new(
-        SingularPerturbation::new(robot.model.clone(), robot.joints.clone(), gains, options)
-            .map_err(component(source))?,
+        SingularPerturbation::new(robot, gains, options).map_err(component(source))?,
     ))
 }
 
@@ -319,7 +317,6 @@ pub fn exact(
         hold_compensation: c.hold_compensation,
     };
     Ok(Box::new(
-        ExactTracking::new(robot.model.clone(), robot.joints.clone(), gains, options)
-            .map_err(component(source))?,
+        ExactTracking::new(robot, gains, options).map_err(component(source))?,
     ))
 }

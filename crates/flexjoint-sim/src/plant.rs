@@ -1,6 +1,6 @@
 //! The native flexible-joint plant, paper eq. (1).
 
-use flexjoint_core::{Error, FlexState, JointParams, Plant, Transmission};
+use flexjoint_core::{motor_coulomb_friction, Error, FlexState, JointParams, Plant, Transmission};
 use flexjoint_model::{kinetic_energy, mass_matrix_and_bias, potential_energy, Data, Model, Robot};
 use nalgebra::{DMatrix, DVector};
 
@@ -34,9 +34,8 @@ use crate::SimError;
 /// can be checked to integrator accuracy.
 #[derive(Debug, Clone)]
 pub struct FlexibleDynamics {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     tau: DVector<f64>,
     link_disturbance: DVector<f64>,
     motor_disturbance: DVector<f64>,
@@ -50,19 +49,14 @@ pub struct FlexibleDynamics {
 
 impl FlexibleDynamics {
     fn n(&self) -> usize {
-        self.model.dof()
+        self.robot.model.dof()
     }
 
     /// Motor-side Coulomb friction torque of joint `i` at motor velocity
     /// `thd`, `f_c tanh(θ̇ / v_m)` (opposes the motion when subtracted).
     #[inline]
     fn motor_friction(&self, i: usize, thd: f64) -> f64 {
-        let fc = self.motor_coulomb[i];
-        if fc == 0.0 {
-            0.0
-        } else {
-            fc * (thd / self.motor_smoothing[i]).tanh()
-        }
+        motor_coulomb_friction(self.motor_coulomb[i], self.motor_smoothing[i], thd)
     }
 }
 
@@ -76,7 +70,7 @@ impl OdeSystem for FlexibleDynamics {
         let n = self.n();
         self.q.copy_from(&x.rows(0, n));
         self.qd.copy_from(&x.rows(n, n));
-        mass_matrix_and_bias(&self.model, &mut self.data, &self.q, &self.qd)?;
+        mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.q, &self.qd)?;
         let bias = self.data.tau();
         for i in 0..n {
             self.rhs[i] = -bias[i];
@@ -84,13 +78,13 @@ impl OdeSystem for FlexibleDynamics {
         self.m.copy_from(self.data.mass_matrix());
         let mut p_in = 0.0;
         let mut p_diss = 0.0;
-        for (i, jp) in self.joints.iter().enumerate() {
+        for (i, jp) in self.robot.joints.iter().enumerate() {
             let (q, qd) = (x[i], x[n + i]);
             let (th, thd) = (x[2 * n + i], x[3 * n + i]);
             let f = jp.friction.force(qd);
             let motor_velocity = match jp.transmission {
                 Transmission::Elastic { .. } => thd,
-                Transmission::Rigid => jp.gear_ratio * qd,
+                Transmission::Rigid => jp.motor_side(qd),
             };
             let fm = self.motor_friction(i, motor_velocity);
             p_diss += fm * motor_velocity;
@@ -99,33 +93,29 @@ impl OdeSystem for FlexibleDynamics {
             self.rhs[i] += d - f;
             p_diss += f * qd;
             p_in += d * qd;
-            match jp.transmission {
-                Transmission::Elastic { stiffness } => {
-                    let tk = stiffness * (th / jp.gear_ratio - q);
-                    self.rhs[i] += tk;
-                    dx[3 * n + i] =
-                        (u - jp.motor_damping * thd - tk / jp.gear_ratio) / jp.motor_inertia;
-                    p_in += (u + fm) * thd;
-                    p_diss += jp.motor_damping * thd * thd;
-                }
-                Transmission::Rigid => {
-                    let nn = jp.gear_ratio;
-                    self.m[(i, i)] += nn * nn * jp.motor_inertia;
-                    self.rhs[i] += nn * u - nn * nn * jp.motor_damping * qd;
-                    p_in += (u + fm) * nn * qd;
-                    p_diss += jp.motor_damping * nn * nn * qd * qd;
-                }
+            if jp.is_elastic() {
+                let tk = jp.spring(q, th);
+                self.rhs[i] += tk;
+                dx[3 * n + i] = jp.motor_acceleration(u, thd, tk);
+                p_in += (u + fm) * thd;
+                p_diss += jp.motor_damping * thd * thd;
+            } else {
+                let nn = jp.gear_ratio;
+                self.m[(i, i)] += jp.reflected_inertia();
+                self.rhs[i] += jp.rigid_drive(u, qd);
+                p_in += (u + fm) * nn * qd;
+                p_diss += jp.motor_damping * nn * nn * qd * qd;
             }
         }
         if !cholesky_solve_in_place(&mut self.m, &mut self.rhs) {
             return Err(SimError::Singular { time: t });
         }
-        for (i, jp) in self.joints.iter().enumerate() {
+        for (i, jp) in self.robot.joints.iter().enumerate() {
             dx[i] = x[n + i];
             dx[n + i] = self.rhs[i];
             dx[2 * n + i] = x[3 * n + i];
             if !jp.is_elastic() {
-                dx[3 * n + i] = jp.gear_ratio * self.rhs[i];
+                dx[3 * n + i] = jp.motor_side(self.rhs[i]);
             }
         }
         dx[4 * n] = p_in;
@@ -183,38 +173,25 @@ impl NativePlant {
     /// A plant for `robot`, at rest at `q = 0`, `θ = 0`.
     ///
     /// # Errors
-    /// [`SimError::Config`] for invalid integrator settings or joint data.
+    /// [`SimError::Config`] for invalid integrator settings or joint data,
+    /// or a wrong number of joint entries in `robot`.
     pub fn new(robot: &Robot, integrator: IntegratorConfig) -> Result<Self, SimError> {
-        Self::from_parts(robot.model.clone(), robot.joints.clone(), integrator)
-    }
-
-    /// A plant from a model and per-joint data.
-    ///
-    /// # Errors
-    /// [`SimError::Config`] for invalid integrator settings, a wrong number
-    /// of joint entries or invalid joint data.
-    pub fn from_parts(
-        model: Model,
-        joints: Vec<JointParams>,
-        integrator: IntegratorConfig,
-    ) -> Result<Self, SimError> {
-        let n = model.dof();
-        if joints.len() != n {
+        let n = robot.model.dof();
+        if robot.joints.len() != n {
             return Err(SimError::Config(format!(
                 "joint parameters: expected {n} entries, got {}",
-                joints.len()
+                robot.joints.len()
             )));
         }
-        let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
-        for (p, name) in joints.iter().zip(&names) {
+        let names: Vec<String> = robot.model.joint_names().map(str::to_owned).collect();
+        for (p, name) in robot.joints.iter().zip(&names) {
             p.validate(name)
                 .map_err(|e| SimError::Config(e.to_string()))?;
         }
-        let data = Data::new(&model);
+        let data = Data::new(&robot.model);
         let sys = FlexibleDynamics {
-            model,
+            robot: robot.clone(),
             data,
-            joints,
             tau: DVector::zeros(n),
             link_disturbance: DVector::zeros(n),
             motor_disturbance: DVector::zeros(n),
@@ -235,16 +212,22 @@ impl NativePlant {
         })
     }
 
+    /// The robot the plant simulates.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.sys.robot
+    }
+
     /// The rigid-body model.
     #[must_use]
     pub fn model(&self) -> &Model {
-        &self.sys.model
+        &self.sys.robot.model
     }
 
     /// Joint data.
     #[must_use]
     pub fn joints(&self) -> &[JointParams] {
-        &self.sys.joints
+        &self.sys.robot.joints
     }
 
     /// Joint names.
@@ -359,16 +342,13 @@ impl NativePlant {
     pub fn energy(&mut self) -> Result<Energy, SimError> {
         let s = &self.state;
         let sys = &mut self.sys;
-        let link_kinetic = kinetic_energy(&sys.model, &mut sys.data, &s.q, &s.qd)?;
-        let gravity = potential_energy(&sys.model, &mut sys.data, &s.q)?;
+        let link_kinetic = kinetic_energy(&sys.robot.model, &mut sys.data, &s.q, &s.qd)?;
+        let gravity = potential_energy(&sys.robot.model, &mut sys.data, &s.q)?;
         let mut motor_kinetic = 0.0;
         let mut spring = 0.0;
-        for (i, jp) in sys.joints.iter().enumerate() {
+        for (i, jp) in sys.robot.joints.iter().enumerate() {
             motor_kinetic += 0.5 * jp.motor_inertia * s.thetad[i] * s.thetad[i];
-            if let Some(k) = jp.stiffness() {
-                let d = jp.deflection(s.q[i], s.theta[i]);
-                spring += 0.5 * k * d * d;
-            }
+            spring += jp.spring_energy(s.q[i], s.theta[i]);
         }
         Ok(Energy {
             link_kinetic,
@@ -423,7 +403,7 @@ impl NativePlant {
 
 impl Plant for NativePlant {
     fn dof(&self) -> usize {
-        self.sys.model.dof()
+        self.sys.robot.model.dof()
     }
 
     fn time(&self) -> f64 {
@@ -440,15 +420,15 @@ impl Plant for NativePlant {
         let n = self.dof();
         initial.check_dof(n)?;
         for i in 0..n {
-            let jp = &self.sys.joints[i];
+            let jp = &self.sys.robot.joints[i];
             self.x[i] = initial.q[i];
             self.x[n + i] = initial.qd[i];
             if jp.is_elastic() {
                 self.x[2 * n + i] = initial.theta[i];
                 self.x[3 * n + i] = initial.thetad[i];
             } else {
-                self.x[2 * n + i] = jp.gear_ratio * initial.q[i];
-                self.x[3 * n + i] = jp.gear_ratio * initial.qd[i];
+                self.x[2 * n + i] = jp.motor_side(initial.q[i]);
+                self.x[3 * n + i] = jp.motor_side(initial.qd[i]);
             }
         }
         self.x[4 * n] = 0.0;
@@ -494,10 +474,10 @@ impl Plant for NativePlant {
         self.t += dt;
         let n = self.dof();
         for i in 0..n {
-            let jp = &self.sys.joints[i];
+            let jp = &self.sys.robot.joints[i];
             if !jp.is_elastic() {
-                self.x[2 * n + i] = jp.gear_ratio * self.x[i];
-                self.x[3 * n + i] = jp.gear_ratio * self.x[n + i];
+                self.x[2 * n + i] = jp.motor_side(self.x[i]);
+                self.x[3 * n + i] = jp.motor_side(self.x[n + i]);
             }
         }
         self.unpack();

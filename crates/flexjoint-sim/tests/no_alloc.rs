@@ -107,8 +107,7 @@ fn hot_paths_do_not_allocate() {
     let mut y = Measurement::zeros(n);
     let mut obs = FiniteDifference::new(n);
     let mut pd = PdGravity::new(
-        robot.model.clone(),
-        robot.joints.clone(),
+        &robot,
         DVector::from_element(n, 2e-3),
         DVector::from_element(n, 1e-4),
         PdMode::Tracking,

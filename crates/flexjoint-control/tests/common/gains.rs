@@ -19,8 +19,7 @@ pub fn adaptive_rcmm(model_robot: &Robot) -> AdaptiveController {
         .unwrap()
         .len();
     AdaptiveController::new(
-        model_robot.model.clone(),
-        model_robot.joints.clone(),
+        model_robot,
         AdaptiveGains {
             lambda: v(&[3.5, 8.0, 20.0]),
             kd: v(&[9.0, 2.2, 47.0]),
@@ -45,8 +44,7 @@ pub fn adaptive_options() -> AdaptiveOptions {
 
 pub fn adaptive_single_link(model_robot: &Robot) -> AdaptiveController {
     AdaptiveController::new(
-        model_robot.model.clone(),
-        model_robot.joints.clone(),
+        model_robot,
         AdaptiveGains {
             lambda: v(&[5.0]),
             kd: v(&[2.6]),
@@ -61,8 +59,7 @@ pub fn adaptive_single_link(model_robot: &Robot) -> AdaptiveController {
 /// Composite control, RCMM: k_p = ω_s², k_d = 2 ω_s, K_v = 2 ζ_f N J ω_f.
 pub fn sp_rcmm(model_robot: &Robot) -> SingularPerturbation {
     SingularPerturbation::new(
-        model_robot.model.clone(),
-        model_robot.joints.clone(),
+        model_robot,
         CompositeGains {
             kp: v(&[12.25, 64.0, 400.0]),
             kd: v(&[7.0, 16.0, 40.0]),
@@ -75,8 +72,7 @@ pub fn sp_rcmm(model_robot: &Robot) -> SingularPerturbation {
 
 pub fn sp_single_link(model_robot: &Robot) -> SingularPerturbation {
     SingularPerturbation::new(
-        model_robot.model.clone(),
-        model_robot.joints.clone(),
+        model_robot,
         CompositeGains {
             kp: v(&[25.0]),
             kd: v(&[10.0]),
@@ -97,8 +93,7 @@ pub fn exact(model_robot: &Robot) -> ExactTracking {
         DVector::from_element(model_robot.model.dof(), 20.0)
     };
     ExactTracking::new(
-        model_robot.model.clone(),
-        model_robot.joints.clone(),
+        model_robot,
         ExactGains::from_omega(&omega),
         ExactOptions::default(),
     )
@@ -108,8 +103,7 @@ pub fn exact(model_robot: &Robot) -> ExactTracking {
 /// PD, RCMM: the gains of robots/rcmm/scenarios/closed_loop.toml.
 pub fn pd_rcmm(model_robot: &Robot, mode: PdMode) -> PdGravity {
     PdGravity::new(
-        model_robot.model.clone(),
-        model_robot.joints.clone(),
+        model_robot,
         v(&[2.5e-3, 1.95e-3, 5.0e-3]),
         v(&[2.3e-4, 5.9e-5, 7.5e-5]),
         mode,
@@ -119,12 +113,5 @@ pub fn pd_rcmm(model_robot: &Robot, mode: PdMode) -> PdGravity {
 
 /// PD, single link: N² k_p = 2 K, motor mode near critical damping.
 pub fn pd_single_link(model_robot: &Robot, mode: PdMode) -> PdGravity {
-    PdGravity::new(
-        model_robot.model.clone(),
-        model_robot.joints.clone(),
-        v(&[0.02]),
-        v(&[1.4e-3]),
-        mode,
-    )
-    .unwrap()
+    PdGravity::new(model_robot, v(&[0.02]), v(&[1.4e-3]), mode).unwrap()
 }
