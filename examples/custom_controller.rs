@@ -19,8 +19,8 @@
 
 use std::path::Path;
 
-use flexjoint::core::{ControlInput, Controller, JointParams};
-use flexjoint::model::{gravity, Data, Model};
+use flexjoint::core::{ControlInput, Controller};
+use flexjoint::model::{gravity, Data, Robot};
 use flexjoint::nalgebra::DVector;
 use flexjoint::scenario::{
     run, write_outputs, BuildContext, ControllerKind, PerJoint, Registry, Scenario, ScenarioError,
@@ -40,9 +40,8 @@ struct WindingPdSettings {
 /// The user's controller: owns its gains, its view of the robot and a
 /// workspace, so `compute` allocates nothing.
 struct WindingPd {
-    model: Model,
+    robot: Robot,
     data: Data,
-    joints: Vec<JointParams>,
     kp: DVector<f64>,
     kd: DVector<f64>,
 }
@@ -51,9 +50,8 @@ impl ControllerKind for WindingPdSettings {
     fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
         let m = ctx.model_robot;
         Ok(Box::new(WindingPd {
-            model: m.model.clone(),
+            robot: m.clone(),
             data: Data::new(&m.model),
-            joints: m.joints.clone(),
             kp: ctx.per_joint(&self.kp, "kp")?,
             kd: ctx.per_joint(&self.kd, "kd")?,
         }))
@@ -62,7 +60,7 @@ impl ControllerKind for WindingPdSettings {
 
 impl Controller for WindingPd {
     fn dof(&self) -> usize {
-        self.model.dof()
+        self.robot.model.dof()
     }
 
     fn reset(&mut self) {}
@@ -70,14 +68,14 @@ impl Controller for WindingPd {
     fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
         let r = input.reference;
         let e = input.estimate;
-        let Ok(g) = gravity(&self.model, &mut self.data, &r.q) else {
+        let Ok(g) = gravity(&self.robot.model, &mut self.data, &r.q) else {
             tau.fill(f64::NAN); // the loop stops with a clear divergence report
             return;
         };
-        for (i, j) in self.joints.iter().enumerate() {
+        for (i, j) in self.robot.joints.iter().enumerate() {
             let n = j.gear_ratio;
-            let wind = j.stiffness().map_or(0.0, |k| g[i] / k);
-            let theta_d = n * (r.q[i] + wind);
+            // θ_d = N (q_d + K⁻¹ G(q_d)), N q_d for a rigid joint
+            let theta_d = j.motor_angle_for(r.q[i], g[i]);
             tau[i] = self.kp[i] * (theta_d - e.theta[i])
                 + self.kd[i] * (n * r.qd[i] - e.thetad[i])
                 + g[i] / n;

@@ -455,12 +455,7 @@ fn initial_state(
             let mut data = Data::new(&robot.model);
             let g = gravity(&robot.model, &mut data, &x.q).map_err(|e| input(e.to_string()))?;
             for (i, j) in robot.joints.iter().enumerate() {
-                x.theta[i] = match j.transmission {
-                    Transmission::Elastic { stiffness } => {
-                        j.gear_ratio * (x.q[i] + g[i] / stiffness)
-                    }
-                    Transmission::Rigid => j.gear_ratio * x.q[i],
-                };
+                x.theta[i] = j.motor_angle_for(x.q[i], g[i]);
             }
         }
     }

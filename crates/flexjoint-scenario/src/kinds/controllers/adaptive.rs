@@ -147,13 +147,8 @@ impl ControllerKind for AdaptiveConfig {
             fd_step: self.fd_step,
         };
         Ok(Box::new(
-            AdaptiveController::new(
-                ctx.model_robot.model.clone(),
-                ctx.model_robot.joints.clone(),
-                gains,
-                options,
-            )
-            .map_err(ctx.component_error())?,
+            AdaptiveController::new(ctx.model_robot, gains, options)
+                .map_err(ctx.component_error())?,
         ))
     }
 }

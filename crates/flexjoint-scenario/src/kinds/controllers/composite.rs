@@ -50,13 +50,8 @@ impl ControllerKind for CompositeConfig {
             sigma_correction: self.sigma_correction,
         };
         Ok(Box::new(
-            SingularPerturbation::new(
-                ctx.model_robot.model.clone(),
-                ctx.model_robot.joints.clone(),
-                gains,
-                options,
-            )
-            .map_err(ctx.component_error())?,
+            SingularPerturbation::new(ctx.model_robot, gains, options)
+                .map_err(ctx.component_error())?,
         ))
     }
 }

@@ -86,13 +86,7 @@ impl ControllerKind for ExactConfig {
             hold_compensation: self.hold_compensation,
         };
         Ok(Box::new(
-            ExactTracking::new(
-                ctx.model_robot.model.clone(),
-                ctx.model_robot.joints.clone(),
-                gains,
-                options,
-            )
-            .map_err(ctx.component_error())?,
+            ExactTracking::new(ctx.model_robot, gains, options).map_err(ctx.component_error())?,
         ))
     }
 }

@@ -44,9 +44,7 @@ impl ControllerKind for OpenLoopConfig {
             omega: ctx.per_joint(&self.frequency_hz, "frequency_hz")? * (2.0 * PI),
             phase: ctx.per_joint(&self.phase, "phase")?,
             offset: ctx.per_joint(&self.offset, "offset")?,
-            feedforward: (gravity || friction).then(|| {
-                ModelFeedforward::new(m.model.clone(), m.joints.clone(), gravity, friction)
-            }),
+            feedforward: (gravity || friction).then(|| ModelFeedforward::new(m, gravity, friction)),
         }))
     }
 

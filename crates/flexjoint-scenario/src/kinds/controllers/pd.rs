@@ -31,8 +31,7 @@ impl ControllerKind for PdConfig {
         let m = ctx.model_robot;
         Ok(Box::new(
             PdGravity::new(
-                m.model.clone(),
-                m.joints.clone(),
+                m,
                 ctx.per_joint(&self.kp, "kp")?,
                 ctx.per_joint(&self.kd, "kd")?,
                 self.mode,

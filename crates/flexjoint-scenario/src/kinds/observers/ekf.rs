@@ -81,15 +81,8 @@ impl ObserverKind for EkfConfig {
             noise.p0 = [v[0], v[1], v[2], v[3]];
         }
         let m = ctx.model_robot;
-        let obs = Ekf::new(
-            m.model.clone(),
-            m.joints.clone(),
-            &noise,
-            self.disturbance,
-            &ctx.initial.q,
-            ctx.period,
-        )
-        .map_err(ctx.component_error())?;
+        let obs = Ekf::new(m, &noise, self.disturbance, &ctx.initial.q, ctx.period)
+            .map_err(ctx.component_error())?;
         Ok(Some(Box::new(obs)))
     }
 }

@@ -110,8 +110,7 @@ impl ObserverKind for EhgoConfig {
     ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
         let g = gains(&self.epsilon, &self.alpha, &self.beta, ctx)?;
         let m = ctx.model_robot;
-        let obs =
-            HighGain::ehgo(m.model.clone(), m.joints.clone(), &g).map_err(ctx.component_error())?;
+        let obs = HighGain::ehgo(m, &g).map_err(ctx.component_error())?;
         Ok(Some(Box::new(obs)))
     }
 
@@ -134,8 +133,7 @@ impl ObserverKind for HgoConfig {
     ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
         let g = gains(&self.epsilon, &self.alpha, &self.beta, ctx)?;
         let m = ctx.model_robot;
-        let obs =
-            HighGain::hgo(m.model.clone(), m.joints.clone(), &g).map_err(ctx.component_error())?;
+        let obs = HighGain::hgo(m, &g).map_err(ctx.component_error())?;
         Ok(Some(Box::new(obs)))
     }
 }

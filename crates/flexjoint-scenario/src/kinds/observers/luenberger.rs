@@ -56,14 +56,8 @@ impl ObserverKind for LuenbergerConfig {
             motor: pair(&self.motor_poles, "motor_poles")?,
         };
         let m = ctx.model_robot;
-        let obs = Luenberger::new(
-            m.model.clone(),
-            m.joints.clone(),
-            ctx.initial,
-            &poles,
-            ctx.period,
-        )
-        .map_err(ctx.component_error())?;
+        let obs =
+            Luenberger::new(m, ctx.initial, &poles, ctx.period).map_err(ctx.component_error())?;
         Ok(Some(Box::new(obs)))
     }
 }
