@@ -9,8 +9,10 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::derivatives::{friction_along, SampledTorqueCurve, TorqueCurve, DEFAULT_FD_STEP};
-use crate::gains::check_gains;
+use crate::gains::{check_gains, time_scale_conditions, SlowLoop};
 use crate::FrictionCompensation;
+use flexjoint_analysis::format::g;
+use flexjoint_analysis::{DesignConditions, DesignContext, Finding};
 
 /// Which plant the law is written for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -766,5 +768,59 @@ impl Controller for AdaptiveController {
         if self.step(input, tau).is_none() {
             tau.fill(f64::NAN);
         }
+    }
+}
+
+impl AdaptiveController {
+    /// The documented design conditions of the adaptive law per elastic
+    /// joint of `model`/`joints` over the workspace (docs/controllers.md),
+    /// from the per-joint gains `lambda`, `kd`, `kv`: the slow bandwidth
+    /// `ω_s = max(λ, K_d/(M_ii + N² J))` (with the smallest `M_ii`) against
+    /// `ω_f/5`, and, for the flexible form, the boundary-layer damping ratio
+    /// `ζ_f = K_v/(2 J ω_f)` in `[0.5, 1]` and `2 ζ_f ω_f T ≤ 0.5`. The
+    /// rigid form has no boundary layer: only its slow loop is checked.
+    /// One [`Finding::DESIGN`] per elastic joint, a warning naming the keys
+    /// to change when a condition fails.
+    #[must_use]
+    pub fn design_conditions_of(
+        model: &Model,
+        joints: &[JointParams],
+        lambda: &[f64],
+        kd: &[f64],
+        kv: &[f64],
+        form: AdaptiveForm,
+        ctx: &DesignContext<'_>,
+    ) -> Vec<Finding> {
+        let slow_keys = format!("{} / {}", ctx.key("lambda"), ctx.key("kd"));
+        let layer = form != AdaptiveForm::Rigid;
+        time_scale_conditions(model, joints, ctx, &slow_keys, layer, |i, j, m_lo| {
+            let kd_bw = kd[i] / (m_lo + j.reflected_inertia());
+            SlowLoop {
+                ws: lambda[i].max(kd_bw),
+                what: format!(
+                    "λ = {}, K_d/(M_ii + N²J) ≤ {} rad/s",
+                    g(lambda[i]),
+                    g(kd_bw)
+                ),
+                zeta_num: kv[i] / (2.0 * j.motor_inertia),
+                kv: kv[i],
+            }
+        })
+    }
+}
+
+impl DesignConditions for AdaptiveController {
+    /// [`AdaptiveController::design_conditions_of`] this controller's
+    /// model, joints, gains and form.
+    fn design_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
+        Self::design_conditions_of(
+            &self.model,
+            &self.joints,
+            self.gains.lambda.as_slice(),
+            self.gains.kd.as_slice(),
+            self.gains.kv.as_slice(),
+            self.options.form,
+            ctx,
+        )
     }
 }

@@ -9,8 +9,9 @@ use serde::{Deserialize, Serialize};
 use crate::derivatives::{
     friction_along, friction_second_derivative, TorqueCurve, DEFAULT_FD_STEP,
 };
-use crate::gains::{binomial_gains, check_gains, is_hurwitz};
+use crate::gains::{binomial_gains, check_gains};
 use crate::linalg::{cholesky_in_place, cholesky_solve, mat_vec};
+use flexjoint_analysis::hurwitz;
 
 /// Where a controller evaluates the friction law of eq. (2) it compensates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -93,7 +94,7 @@ impl ExactGains {
             if let Some(ki) = &self.ki {
                 c.push(ki[i]);
             }
-            if !is_hurwitz(&c) {
+            if !hurwitz(&c) {
                 return Err(Error::InvalidParameter {
                     name: format!("controller gains of joint {i} (k3, k2, k1, k0[, ki])"),
                     value: c[0],

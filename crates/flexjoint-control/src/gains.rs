@@ -1,6 +1,8 @@
 //! Gain-selection helpers and the documented stability bounds of the
 //! controllers (docs/controllers.md).
 
+use flexjoint_analysis::format::g;
+use flexjoint_analysis::{DesignContext, Finding};
 use flexjoint_core::{Error, JointParams, Transmission};
 use flexjoint_model::{crba, gravity, Data, JointKind, Model, SplitMix64};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
@@ -21,41 +23,6 @@ pub fn binomial_gains(omega: f64, order: usize) -> Vec<f64> {
         c.push(binom * pow);
     }
     c
-}
-
-/// True when the monic polynomial `s^m + c1 s^(m−1) + … + cm` is Hurwitz
-/// (every root in the open left half-plane), by the Routh array: all
-/// first-column entries must be positive. A zero entry counts as not
-/// Hurwitz.
-#[must_use]
-pub fn is_hurwitz(coeffs: &[f64]) -> bool {
-    if coeffs.iter().any(|c| !c.is_finite() || *c <= 0.0) {
-        return false;
-    }
-    let m = coeffs.len();
-    let mut a = Vec::with_capacity(m + 1);
-    a.push(1.0);
-    a.extend_from_slice(coeffs);
-    let width = m / 2 + 1;
-    let mut prev: Vec<f64> = (0..width).map(|j| *a.get(2 * j).unwrap_or(&0.0)).collect();
-    let mut cur: Vec<f64> = (0..width)
-        .map(|j| *a.get(2 * j + 1).unwrap_or(&0.0))
-        .collect();
-    for _ in 1..m {
-        if cur[0] <= 0.0 {
-            return false;
-        }
-        let next: Vec<f64> = (0..width)
-            .map(|j| {
-                let p = prev.get(j + 1).copied().unwrap_or(0.0);
-                let c = cur.get(j + 1).copied().unwrap_or(0.0);
-                (cur[0] * p - prev[0] * c) / cur[0]
-            })
-            .collect();
-        prev = cur;
-        cur = next;
-    }
-    cur[0] > 0.0
 }
 
 /// Checks that a per-joint gain vector has `n` finite entries, all positive
@@ -93,28 +60,48 @@ pub fn elastic_frequency(joint: &JointParams, m_ii: f64) -> f64 {
 /// unlimited revolute joint and `±1 m` for an unlimited prismatic one.
 #[must_use]
 pub fn scan_ranges(model: &Model) -> Vec<(f64, f64)> {
+    scan_ranges_about(model, &DVector::zeros(model.dof()))
+}
+
+/// [`scan_ranges`] with an unlimited prismatic joint scanned over
+/// `q0 ± 1 m` instead of `±1 m`.
+#[must_use]
+pub fn scan_ranges_about(model: &Model, q0: &DVector<f64>) -> Vec<(f64, f64)> {
     model
         .bodies()
         .iter()
-        .map(|b| {
+        .enumerate()
+        .map(|(i, b)| {
             let (lo, hi) = (b.limits.lower, b.limits.upper);
             if lo.is_finite() && hi.is_finite() && hi >= lo {
                 (lo, hi)
             } else {
                 match b.kind {
                     JointKind::Revolute => (-std::f64::consts::PI, std::f64::consts::PI),
-                    JointKind::Prismatic => (-1.0, 1.0),
+                    JointKind::Prismatic => (q0[i] - 1.0, q0[i] + 1.0),
                 }
             }
         })
         .collect()
 }
 
-/// Sample points of a scan: a full grid of about `budget` points for up to
-/// four joints, pseudo-random points (fixed seed) beyond.
-fn scan_points(model: &Model, budget: usize, mut f: impl FnMut(&DVector<f64>)) {
-    let n = model.dof();
-    let ranges = scan_ranges(model);
+/// Seed of the pseudo-random scans of [`gravity_gradient_bound`] and
+/// [`link_inertia_range`].
+const SCAN_SEED: u64 = 0x5eed_ca11;
+
+/// Seed of the pseudo-random scan of [`gravity_gradient_bound_about`].
+const SCAN_SEED_ABOUT: u64 = 0x005E_ED0F_A1FA;
+
+/// Sample points of a scan over `ranges`: a full grid of about `budget`
+/// points for up to four joints, `budget` pseudo-random points
+/// ([`SplitMix64`] from `seed`) beyond.
+fn scan_points(
+    ranges: &[(f64, f64)],
+    budget: usize,
+    seed: u64,
+    mut f: impl FnMut(&DVector<f64>) -> bool,
+) {
+    let n = ranges.len();
     let mut q = DVector::zeros(n);
     if n == 0 {
         return;
@@ -136,15 +123,19 @@ fn scan_points(model: &Model, budget: usize, mut f: impl FnMut(&DVector<f64>)) {
                 let s = c as f64 / (pts - 1) as f64;
                 q[k] = r.0 + s * (r.1 - r.0);
             }
-            f(&q);
+            if !f(&q) {
+                return;
+            }
         }
     } else {
-        let mut rng = SplitMix64(0x5eed_ca11);
+        let mut rng = SplitMix64(seed);
         for _ in 0..budget {
             for (k, r) in ranges.iter().enumerate() {
                 q[k] = rng.uniform(r.0, r.1);
             }
-            f(&q);
+            if !f(&q) {
+                return;
+            }
         }
     }
 }
@@ -152,21 +143,53 @@ fn scan_points(model: &Model, budget: usize, mut f: impl FnMut(&DVector<f64>)) {
 /// `α ≈ max_q ‖∂G/∂q‖₂` over the joint ranges of [`scan_ranges`], the
 /// gravity-gradient bound of Tomei's condition (PD with gravity
 /// compensation). `∂G/∂q` by central differences of [`gravity`] (step
-/// 1e−6), symmetrised (it is the Hessian of the potential energy); a grid of
-/// about 5000 points for up to four joints, 5000 pseudo-random points
-/// beyond. Returns `α` and the configuration where it was found. A sampled
-/// maximum can miss a sharper peak between the samples: use a margin.
+/// `10⁻⁶ max(|q_k|, 1)`), symmetrised (it is the Hessian of the potential
+/// energy); a grid of about 5000 points for up to four joints, 5000
+/// pseudo-random points beyond. Returns `α` and the configuration where it
+/// was found. A sampled maximum can miss a sharper peak between the
+/// samples: use a margin.
 ///
 /// # Errors
 /// [`Error::Invalid`] if the model functions fail (not expected).
 pub fn gravity_gradient_bound(model: &Model) -> Result<(f64, DVector<f64>), Error> {
     let n = model.dof();
+    gravity_gradient_scan(model, &scan_ranges(model), SCAN_SEED, DVector::zeros(n))
+}
+
+/// [`gravity_gradient_bound`] over [`scan_ranges_about`] `q0` (unlimited
+/// prismatic joints scanned around the initial position), with its own
+/// seed for the pseudo-random scan; `q0` is reported when the gradient
+/// vanishes everywhere. The bound `flexjoint check` prints for Tomei's
+/// condition.
+///
+/// # Errors
+/// [`Error::Invalid`] if the model functions fail (not expected).
+pub fn gravity_gradient_bound_about(
+    model: &Model,
+    q0: &DVector<f64>,
+) -> Result<(f64, DVector<f64>), Error> {
+    gravity_gradient_scan(
+        model,
+        &scan_ranges_about(model, q0),
+        SCAN_SEED_ABOUT,
+        q0.clone(),
+    )
+}
+
+/// The scan behind [`gravity_gradient_bound`]: stops at the first failure.
+fn gravity_gradient_scan(
+    model: &Model,
+    ranges: &[(f64, f64)],
+    seed: u64,
+    start: DVector<f64>,
+) -> Result<(f64, DVector<f64>), Error> {
+    let n = model.dof();
     let mut data = Data::new(model);
-    let mut best = (0.0, DVector::zeros(n));
+    let mut best = (0.0, start);
     let mut jac = DMatrix::zeros(n, n);
     let mut x = DVector::zeros(n);
     let mut failed = None;
-    scan_points(model, 5000, |q| {
+    scan_points(ranges, 5000, seed, |q| {
         x.copy_from(q);
         for k in 0..n {
             let h = 1e-6 * q[k].abs().max(1.0);
@@ -175,7 +198,7 @@ pub fn gravity_gradient_bound(model: &Model) -> Result<(f64, DVector<f64>), Erro
                 Ok(g) => g.clone(),
                 Err(e) => {
                     failed = Some(e.to_string());
-                    return;
+                    return false;
                 }
             };
             x[k] = q[k] - h;
@@ -183,7 +206,7 @@ pub fn gravity_gradient_bound(model: &Model) -> Result<(f64, DVector<f64>), Erro
                 Ok(g) => g.clone(),
                 Err(e) => {
                     failed = Some(e.to_string());
-                    return;
+                    return false;
                 }
             };
             x[k] = q[k];
@@ -198,6 +221,7 @@ pub fn gravity_gradient_bound(model: &Model) -> Result<(f64, DVector<f64>), Erro
         if norm > best.0 {
             best = (norm, q.clone());
         }
+        true
     });
     match failed {
         Some(e) => Err(Error::Invalid(format!("gravity gradient: {e}"))),
@@ -218,14 +242,20 @@ pub fn link_inertia_range(model: &Model) -> Result<(DVector<f64>, DVector<f64>),
     let mut lo = DVector::from_element(n, f64::INFINITY);
     let mut hi: DVector<f64> = DVector::zeros(n);
     let mut failed = None;
-    scan_points(model, 2000, |q| match crba(model, &mut data, q) {
-        Ok(m) => {
-            for i in 0..n {
-                lo[i] = lo[i].min(m[(i, i)]);
-                hi[i] = hi[i].max(m[(i, i)]);
+    scan_points(&scan_ranges(model), 2000, SCAN_SEED, |q| {
+        match crba(model, &mut data, q) {
+            Ok(m) => {
+                for i in 0..n {
+                    lo[i] = lo[i].min(m[(i, i)]);
+                    hi[i] = hi[i].max(m[(i, i)]);
+                }
+                true
+            }
+            Err(e) => {
+                failed = Some(e.to_string());
+                true
             }
         }
-        Err(e) => failed = Some(e.to_string()),
     });
     match failed {
         Some(e) => Err(Error::Invalid(format!("mass matrix: {e}"))),
@@ -255,24 +285,182 @@ pub fn tomei_min_kp(joints: &[JointParams], alpha: f64) -> DVector<f64> {
     )
 }
 
+/// The slow loop of one joint as a law states it for
+/// [`time_scale_conditions`].
+pub(crate) struct SlowLoop {
+    /// Slow bandwidth `ω_s`, rad/s.
+    pub ws: f64,
+    /// How `ω_s` was obtained, for the message.
+    pub what: String,
+    /// `ζ_f ω_f`: the boundary-layer damping ratio times the elastic
+    /// frequency (`ζ_f = zeta_num / ω_f`).
+    pub zeta_num: f64,
+    /// The fast damping gain `K_v` of the joint.
+    pub kv: f64,
+}
+
+/// The documented time-scale conditions of a two-time-scale law per
+/// elastic joint of `model`/`joints` over the workspace (docs/controllers.md):
+/// with `ω_f` over the range of `M_ii` ([`link_inertia_range`],
+/// [`elastic_frequency`]; lowest at the largest `M_ii`), the slow loop
+/// against `ω_f/5` (Warning below `ω_f/ω_s = 4.5`, a tenth of slack on the
+/// documented `≲`) naming `slow_keys`, and, when the law has a boundary
+/// layer (`layer`), `ζ_f = zeta_num/ω_f` in `[0.5, 1]` and the sampling
+/// rule `2 ζ_f ω_f T ≤ 0.5` (Warning outside, naming `<key>.kv`). One
+/// [`Finding::DESIGN`] per elastic joint; `slow(i, joint, min M_ii)` gives
+/// the law's slow loop of joint `i`.
+pub(crate) fn time_scale_conditions(
+    model: &Model,
+    joints: &[JointParams],
+    ctx: &DesignContext<'_>,
+    slow_keys: &str,
+    layer: bool,
+    slow: impl Fn(usize, &JointParams, f64) -> SlowLoop,
+) -> Vec<Finding> {
+    let (lo, hi) = match link_inertia_range(model) {
+        Ok(r) => r,
+        Err(e) => return vec![Finding::error(Finding::DESIGN, format!("M_ii range: {e}"))],
+    };
+    let t = ctx.period;
+    let mut out = Vec::new();
+    for (i, j) in joints.iter().enumerate() {
+        if !j.is_elastic() {
+            continue;
+        }
+        let name = ctx.name(i);
+        // ω_f is lowest at the largest link inertia, highest at the smallest
+        let (wf_lo, wf_hi) = (elastic_frequency(j, hi[i]), elastic_frequency(j, lo[i]));
+        let SlowLoop {
+            ws,
+            what: ws_what,
+            zeta_num,
+            kv: kv_i,
+        } = slow(i, j, lo[i]);
+        let ratio = wf_lo / ws;
+        let (zeta_lo, zeta_hi) = (zeta_num / wf_hi, zeta_num / wf_lo);
+        let sampling = 2.0 * zeta_lo * wf_hi * t;
+        let mut broken = Vec::new();
+        if ratio < 4.5 {
+            broken.push(format!(
+                "the slow loop is within ω_f/{} of the elastic mode (the rule is ≲ ω_f/5): \
+                 lower {slow_keys}",
+                g(ratio),
+            ));
+        }
+        let msg = if layer {
+            format!(
+                "{name}: ω_f = {}–{} rad/s over the workspace; slow loop {ws_what}: \
+                 ω_f/ω_s ≥ {}; ζ_f = {}–{}; 2 ζ_f ω_f T = {}",
+                g(wf_lo),
+                g(wf_hi),
+                g(ratio),
+                g(zeta_lo),
+                g(zeta_hi),
+                g(sampling)
+            )
+        } else {
+            // no boundary-layer damping: only the slow loop
+            format!(
+                "{name}: ω_f = {}–{} rad/s over the workspace; slow loop {ws_what}: \
+                 ω_f/ω_s ≥ {} (rigid form: no boundary-layer terms)",
+                g(wf_lo),
+                g(wf_hi),
+                g(ratio)
+            )
+        };
+        if layer && (zeta_lo < 0.5 || zeta_hi > 1.0) {
+            // ζ_f = K_v / (per_kv ω_f): the K_v of ζ_f = 0.7 at the middle ω_f
+            let per_kv = kv_i / zeta_num;
+            broken.push(format!(
+                "ζ_f outside [0.5, 1]: {} near {} gives ζ_f = 0.7",
+                ctx.key("kv"),
+                g(0.7 * per_kv * (wf_lo * wf_hi).sqrt())
+            ));
+        }
+        if layer && sampling > 0.5 {
+            broken.push(format!(
+                "2 ζ_f ω_f T = {} > 0.5: the boundary layer is too fast for {} Hz",
+                g(sampling),
+                g(ctx.rate_hz)
+            ));
+        }
+        out.push(if broken.is_empty() {
+            Finding::info(Finding::DESIGN, msg)
+        } else {
+            Finding::warning(Finding::DESIGN, format!("{msg}: {}", broken.join("; ")))
+        });
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flexjoint_analysis::hurwitz;
 
     #[test]
     fn binomial_and_routh() {
         let c = binomial_gains(2.0, 4);
         assert_eq!(c, vec![8.0, 24.0, 32.0, 16.0]);
-        assert!(is_hurwitz(&c));
-        assert!(is_hurwitz(&binomial_gains(30.0, 5)));
-        assert!(is_hurwitz(&[3.0, 2.0]));
+        assert!(hurwitz(&c));
+        assert!(hurwitz(&binomial_gains(30.0, 5)));
+        assert!(hurwitz(&[3.0, 2.0]));
         // s^3 + s^2 + s + 2: Routh 1, 1, -1 -> unstable
-        assert!(!is_hurwitz(&[1.0, 1.0, 2.0]));
+        assert!(!hurwitz(&[1.0, 1.0, 2.0]));
         // s^4 + s^3 + 5 s^2 + s + 10: k3 k2 - k1 = 4 > 0 but k3 k2 k1 - k1² - k3² k0 = -6 < 0
-        assert!(!is_hurwitz(&[1.0, 5.0, 1.0, 10.0]));
-        assert!(is_hurwitz(&[1.0, 5.0, 1.0, 1.0]));
-        assert!(!is_hurwitz(&[1.0, -1.0]));
-        assert!(!is_hurwitz(&[f64::NAN, 1.0]));
+        assert!(!hurwitz(&[1.0, 5.0, 1.0, 10.0]));
+        assert!(hurwitz(&[1.0, 5.0, 1.0, 1.0]));
+        assert!(!hurwitz(&[1.0, -1.0]));
+        assert!(!hurwitz(&[f64::NAN, 1.0]));
+    }
+
+    #[test]
+    fn design_conditions_name_the_keys_to_change() {
+        use crate::{AdaptiveController, AdaptiveForm, CompositeGains, SingularPerturbation};
+        use flexjoint_analysis::{DesignContext, Severity};
+        let robot = flexjoint_model::Robot::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../robots/rcmm/rcmm.toml"
+        ))
+        .unwrap();
+        let (model, joints) = (&robot.model, &robot.joints);
+        let elastic = joints.iter().filter(|j| j.is_elastic()).count();
+        let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
+        let ctx = DesignContext::new(1e-3, &names, "controller");
+        let n = joints.len();
+        // a slow loop far above every elastic mode breaks the separation rule
+        let fast = CompositeGains {
+            kp: DVector::from_element(n, 1e8),
+            kd: DVector::from_element(n, 1e4),
+            kv: DVector::from_element(n, 1.0),
+        };
+        let f = SingularPerturbation::design_conditions_of(model, joints, &fast, &ctx);
+        assert_eq!(f.len(), elastic);
+        for x in &f {
+            assert_eq!(x.severity, Severity::Warning, "{x}");
+            assert!(
+                x.message.contains("lower controller.kp / controller.kd"),
+                "{x}"
+            );
+        }
+        // the rigid adaptive form states only its slow loop
+        let v = vec![1e-3; n];
+        let f = AdaptiveController::design_conditions_of(
+            model,
+            joints,
+            &v,
+            &v,
+            &v,
+            AdaptiveForm::Rigid,
+            &ctx,
+        );
+        assert_eq!(f.len(), elastic);
+        for x in &f {
+            assert!(
+                x.message.contains("rigid form: no boundary-layer terms"),
+                "{x}"
+            );
+        }
     }
 
     #[test]

@@ -14,7 +14,9 @@
 //! joint), gains as `DVector`/`DMatrix` and options; constructors validate
 //! and return [`flexjoint_core::Error`]; `compute` does not allocate.
 //! Equations, stability conditions, gain rules and measured results:
-//! docs/controllers.md.
+//! docs/controllers.md. The adaptive law and the composite control state
+//! their documented design conditions as findings through
+//! [`flexjoint_analysis::DesignConditions`].
 
 #![warn(missing_docs)]
 

@@ -6,9 +6,11 @@ use flexjoint_model::{mass_matrix_and_bias, Data, Model};
 use nalgebra::DVector;
 
 use crate::derivatives::{friction_along, TorqueCurve, DEFAULT_FD_STEP};
-use crate::gains::{check_gains, elastic_frequency};
+use crate::gains::{check_gains, elastic_frequency, time_scale_conditions, SlowLoop};
 use crate::linalg::mat_vec;
 use crate::FrictionCompensation;
+use flexjoint_analysis::format::g;
+use flexjoint_analysis::{DesignConditions, DesignContext, Finding};
 
 /// Gains of [`SingularPerturbation`].
 #[derive(Debug, Clone, PartialEq)]
@@ -279,5 +281,42 @@ impl Controller for SingularPerturbation {
         if self.step(input, tau).is_none() {
             tau.fill(f64::NAN);
         }
+    }
+}
+
+impl SingularPerturbation {
+    /// The documented design conditions of the composite control per
+    /// elastic joint of `model`/`joints` over the workspace
+    /// (docs/controllers.md): the slow bandwidth `ω_s = max(√k_p, k_d/2)`
+    /// against `ω_f/5`, the boundary-layer damping ratio
+    /// `ζ_f = K_v/(2 N J ω_f)` in `[0.5, 1]` and `2 ζ_f ω_f T ≤ 0.5`. One
+    /// [`Finding::DESIGN`] per elastic joint, a warning naming the keys to
+    /// change when a condition fails.
+    #[must_use]
+    pub fn design_conditions_of(
+        model: &Model,
+        joints: &[JointParams],
+        gains: &CompositeGains,
+        ctx: &DesignContext<'_>,
+    ) -> Vec<Finding> {
+        let slow_keys = format!("{} / {}", ctx.key("kp"), ctx.key("kd"));
+        let (kp, kd, kv) = (&gains.kp, &gains.kd, &gains.kv);
+        time_scale_conditions(model, joints, ctx, &slow_keys, true, |i, j, _| SlowLoop {
+            ws: kp[i].sqrt().max(kd[i] / 2.0),
+            what: format!(
+                "ω_s = max(√k_p, k_d/2) = {}",
+                g(kp[i].sqrt().max(kd[i] / 2.0))
+            ),
+            zeta_num: kv[i] / (2.0 * j.gear_ratio * j.motor_inertia),
+            kv: kv[i],
+        })
+    }
+}
+
+impl DesignConditions for SingularPerturbation {
+    /// [`SingularPerturbation::design_conditions_of`] this controller's
+    /// model, joints and gains.
+    fn design_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
+        Self::design_conditions_of(&self.model, &self.joints, &self.gains, ctx)
     }
 }

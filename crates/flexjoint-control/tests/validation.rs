@@ -5,7 +5,8 @@
 mod common;
 
 use common::{rcmm, rigid};
-use flexjoint_control::gains::{is_hurwitz, tomei_min_kp};
+use flexjoint_analysis::hurwitz;
+use flexjoint_control::gains::tomei_min_kp;
 use flexjoint_control::{
     AdaptiveController, AdaptiveGains, AdaptiveOptions, CompositeGains, CompositeOptions,
     ExactGains, ExactOptions, ExactTracking, Projection, SingularPerturbation,
@@ -211,9 +212,7 @@ fn exact_settings_are_validated() {
 
 #[test]
 fn gain_helpers() {
-    assert!(is_hurwitz(&flexjoint_control::gains::binomial_gains(
-        20.0, 4
-    )));
+    assert!(hurwitz(&flexjoint_control::gains::binomial_gains(20.0, 4)));
     let r = rcmm(1.0);
     let kp = tomei_min_kp(&r.joints, 25.0);
     assert!(kp.iter().all(|k| k.is_finite() && *k > 0.0));

@@ -234,7 +234,7 @@ impl Ekf {
                 a[(i, k)] = (f1[i] - f0[i]) / h;
             }
         }
-        let rho = crate::gains::spectral_radius(&a).unwrap_or(0.0);
+        let rho = flexjoint_analysis::spectral_radius(&a).unwrap_or(0.0);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let s = (rho * period / 2.0).ceil().max(1.0) as usize;
         s.min(1000)

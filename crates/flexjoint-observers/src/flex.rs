@@ -1,6 +1,6 @@
 //! The observer's model of the robot: paper eq. (1) in reduced coordinates.
 
-use flexjoint_core::{Error, Estimate, JointParams, Transmission};
+use flexjoint_core::{Error, Estimate, FlexState, JointParams, Measurement, Transmission};
 use flexjoint_model::{mass_matrix_and_bias, Data, Model};
 use nalgebra::{DMatrix, DVector};
 
@@ -129,6 +129,90 @@ impl Layout {
             }
         }
     }
+
+    /// Packs a full state `(q, q̇, θ, θ̇)` into a reduced state (the motor
+    /// states of rigid joints are dropped).
+    pub fn pack_state(&self, s: &FlexState, x: &mut [f64]) {
+        let (n, m) = (self.n, self.elastic.len());
+        for i in 0..n {
+            x[i] = s.q[i];
+            x[n + i] = s.qd[i];
+        }
+        for (e, &i) in self.elastic.iter().enumerate() {
+            x[2 * n + e] = s.theta[i];
+            x[2 * n + m + e] = s.thetad[i];
+        }
+    }
+
+    /// Unpacks a reduced state into a full state; rigid joints get
+    /// `θ = N q`, `θ̇ = N q̇` from `ratio`.
+    pub fn unpack_state(&self, x: &[f64], ratio: &[f64], s: &mut FlexState) {
+        let (n, m) = (self.n, self.elastic.len());
+        for i in 0..n {
+            s.q[i] = x[i];
+            s.qd[i] = x[n + i];
+            match self.slot[i] {
+                Some(e) => {
+                    s.theta[i] = x[2 * n + e];
+                    s.thetad[i] = x[2 * n + m + e];
+                }
+                None => {
+                    s.theta[i] = ratio[i] * x[i];
+                    s.thetad[i] = ratio[i] * x[n + i];
+                }
+            }
+        }
+    }
+
+    /// The encoder readings of the measured positions `p = (q, θ_e)`
+    /// ([`Layout::outputs`] values) at time zero; rigid joints read
+    /// `θ = N q` from `ratio`.
+    pub fn unpack_positions(&self, p: &[f64], ratio: &[f64], y: &mut Measurement) {
+        let n = self.n;
+        y.t = 0.0;
+        for i in 0..n {
+            y.q[i] = p[i];
+            y.theta[i] = match self.slot[i] {
+                Some(e) => p[n + e],
+                None => ratio[i] * p[i],
+            };
+        }
+    }
+
+    /// The joint whose link or motor coordinate state index `k` belongs to.
+    #[must_use]
+    pub fn joint_of(&self, k: usize) -> usize {
+        let (n, m) = (self.n, self.elastic.len());
+        if k < 2 * n {
+            k % n
+        } else if k < 2 * n + m {
+            self.elastic[k - 2 * n]
+        } else {
+            self.elastic[k - 2 * n - m]
+        }
+    }
+
+    /// Position selector `P` ([`Layout::outputs`] × [`Layout::dim`]):
+    /// `P x = (q, θ_e)`.
+    #[must_use]
+    pub fn position_selector(&self) -> DMatrix<f64> {
+        let mut p = DMatrix::zeros(self.outputs(), self.dim());
+        for i in 0..self.outputs() {
+            p[(i, self.position_index(i))] = 1.0;
+        }
+        p
+    }
+
+    /// Velocity selector `V` ([`Layout::outputs`] × [`Layout::dim`]):
+    /// `V x = (q̇, θ̇_e)`.
+    #[must_use]
+    pub fn velocity_selector(&self) -> DMatrix<f64> {
+        let mut v = DMatrix::zeros(self.outputs(), self.dim());
+        for i in 0..self.outputs() {
+            v[(i, self.velocity_index(i))] = 1.0;
+        }
+        v
+    }
 }
 
 /// The flexible-joint model an observer believes, paper eq. (1), with a
@@ -256,5 +340,46 @@ impl FlexModel {
             dx[n + i] = self.rhs[i];
         }
         dx.iter().take(self.layout.dim()).all(|v| v.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flexjoint_core::Stribeck;
+
+    #[test]
+    fn layout_packs_and_unpacks_full_states() {
+        // joint 0 rigid (N = 2), joint 1 elastic (N = 50)
+        let joints = [
+            JointParams::rigid(2.0, 1e-4, 0.0, Stribeck::none()),
+            JointParams::elastic(100.0, 50.0, 1e-5, 0.0, Stribeck::none()),
+        ];
+        let l = Layout::new(&joints);
+        assert_eq!((l.dof(), l.elastic(), l.dim(), l.outputs()), (2, 1, 6, 3));
+        let mut s = FlexState::zeros(2);
+        s.q.copy_from_slice(&[0.1, 0.2]);
+        s.qd.copy_from_slice(&[1.0, 2.0]);
+        s.theta.copy_from_slice(&[0.2, 10.5]);
+        s.thetad.copy_from_slice(&[2.0, 99.0]);
+        let mut x = [0.0; 6];
+        l.pack_state(&s, &mut x);
+        assert_eq!(x, [0.1, 0.2, 1.0, 2.0, 10.5, 99.0]);
+        let mut back = FlexState::zeros(2);
+        l.unpack_state(&x, &[2.0, 50.0], &mut back);
+        assert_eq!(back, s);
+        let mut y = Measurement::zeros(2);
+        l.unpack_positions(&[0.1, 0.2, 10.5], &[2.0, 50.0], &mut y);
+        assert_eq!((y.q[0], y.theta[0], y.theta[1]), (0.1, 0.2, 10.5));
+        assert_eq!(
+            (l.joint_of(1), l.joint_of(3), l.joint_of(4), l.joint_of(5)),
+            (1, 1, 1, 1)
+        );
+        assert_eq!(l.joint_of(2), 0);
+        let p = l.position_selector();
+        let v = l.velocity_selector();
+        let xv = nalgebra::DVector::from_row_slice(&x);
+        assert_eq!((&p * &xv).as_slice(), &[0.1, 0.2, 10.5]);
+        assert_eq!((&v * &xv).as_slice(), &[1.0, 2.0, 99.0]);
     }
 }

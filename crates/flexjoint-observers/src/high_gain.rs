@@ -1,9 +1,11 @@
 //! The extended high-gain observer of paper eq. (6) and the plain
 //! high-gain observer, discretised for a sampled controller.
 
+use flexjoint_analysis::format::{eig_str, g, g6, vec_str};
+use flexjoint_analysis::{polynomial_roots, DesignConditions, DesignContext, Finding};
 use flexjoint_core::{Error, Estimate, JointParams, Measurement, Observer, Transmission};
 use flexjoint_model::{mass_matrix_and_bias, Data, Model};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{Complex, DMatrix, DVector};
 
 use crate::flex::Layout;
 use crate::gains::{check_epsilon, check_hurwitz};
@@ -252,7 +254,7 @@ impl HighGain {
             &self.gains.alpha
         };
         let scale = |c: &[f64]| -> Vec<nalgebra::Complex<f64>> {
-            crate::gains::polynomial_roots(c)
+            flexjoint_analysis::polynomial_roots(c)
                 .iter()
                 .map(|z| z / e)
                 .collect()
@@ -432,7 +434,7 @@ fn sup_exp_norm(c: &[f64]) -> f64 {
             a[(i, i + 1)] = 1.0;
         }
     }
-    let slow = crate::gains::polynomial_roots(c)
+    let slow = flexjoint_analysis::polynomial_roots(c)
         .iter()
         .map(|z| -z.re)
         .fold(f64::INFINITY, f64::min)
@@ -561,9 +563,108 @@ pub fn chain_spectral_radius(coeffs: &[f64], epsilon: f64, t: f64) -> f64 {
     let mut c = DMatrix::zeros(1, k);
     c[(0, 0)] = 1.0;
     let m = (DMatrix::identity(k, k) - &l * &c) * p;
-    crate::gains::eigenvalues(&m).map_or(f64::INFINITY, |e| {
+    flexjoint_analysis::eigenvalues(&m).map_or(f64::INFINITY, |e| {
         e.iter().map(|z| z.norm()).fold(0.0, f64::max)
     })
+}
+
+impl HighGain {
+    /// The sampled-data gain conditions of a high-gain observer of `kind`
+    /// (`"ehgo"` or `"hgo"`) with link gains `alpha`, motor gains `beta` and
+    /// one `epsilon` per joint, at the control period `T` of `ctx`:
+    ///
+    /// - the poles `s/ε` of the link polynomial `s² + α₁ s + α₂` and of the
+    ///   motor polynomial (roots of the polynomials scaled by `1/ε_min`);
+    /// - the spectral radius of each correction chain sampled at `T`
+    ///   ([`chain_spectral_radius`]), maximised over the joints, and the
+    ///   smallest `ε` that keeps both chains stable (bisection in `log ε` on
+    ///   `[10⁻⁹, 10]`, 80 halvings).
+    ///
+    /// One [`Finding::OBSERVER`]: information when both radii are below
+    /// one, an error naming `<key>.epsilon` otherwise. The gains are assumed
+    /// Hurwitz (the observer's constructor rejects others).
+    #[must_use]
+    pub fn sampled_gain_conditions(
+        kind: &str,
+        alpha: &[f64],
+        beta: &[f64],
+        epsilon: &[f64],
+        ctx: &DesignContext<'_>,
+    ) -> Vec<Finding> {
+        let t = ctx.period;
+        let roots_str = |c: &[f64], scale: f64| -> String {
+            let r: Vec<Complex<f64>> = polynomial_roots(c).iter().map(|z| z * scale).collect();
+            eig_str(&r)
+        };
+        let e_min = epsilon.iter().copied().fold(f64::INFINITY, f64::min);
+        let rho_link = epsilon
+            .iter()
+            .map(|e| chain_spectral_radius(alpha, *e, t))
+            .fold(0.0, f64::max);
+        let rho_motor = epsilon
+            .iter()
+            .map(|e| chain_spectral_radius(beta, *e, t))
+            .fold(0.0, f64::max);
+        let smallest = |c: &[f64]| -> f64 {
+            // the chain is stable for ε above a threshold: bisect in log ε
+            let (mut lo, mut hi) = (1e-9_f64, 10.0_f64);
+            if chain_spectral_radius(c, hi, t) >= 1.0 {
+                return f64::INFINITY;
+            }
+            for _ in 0..80 {
+                let mid = (lo * hi).sqrt();
+                if chain_spectral_radius(c, mid, t) < 1.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            hi
+        };
+        let eps_min = smallest(alpha).max(smallest(beta));
+        let msg = format!(
+            "kind = {kind}: s² + α1 s + α2 with α = {} and the motor polynomial with β = {} \
+             are Hurwitz; ε = {} s puts the link poles at {} 1/s and the motor poles at {} \
+             1/s (smallest ε); the correction chains sampled at {} Hz have spectral radii {} \
+             (link) and {} (motor), stable for ε > {} s",
+            vec_str(alpha),
+            vec_str(beta),
+            vec_str(epsilon),
+            roots_str(alpha, 1.0 / e_min),
+            roots_str(beta, 1.0 / e_min),
+            g(ctx.rate_hz),
+            g6(rho_link),
+            g6(rho_motor),
+            g(eps_min)
+        );
+        vec![if rho_link >= 1.0 || rho_motor >= 1.0 {
+            Finding::error(
+                Finding::OBSERVER,
+                format!(
+                    "{msg}: ε is too small for the control rate, the sampled observer \
+                     diverges (raise {} or control_rate_hz)",
+                    ctx.key("epsilon")
+                ),
+            )
+        } else {
+            Finding::info(Finding::OBSERVER, msg)
+        }]
+    }
+}
+
+impl DesignConditions for HighGain {
+    /// [`HighGain::sampled_gain_conditions`] of this observer's gains and
+    /// per-joint ε.
+    fn design_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
+        let kind = if self.extended { "ehgo" } else { "hgo" };
+        Self::sampled_gain_conditions(
+            kind,
+            &self.gains.alpha,
+            &self.gains.beta,
+            &self.epsilon,
+            ctx,
+        )
+    }
 }
 
 #[cfg(test)]
@@ -580,6 +681,39 @@ mod tests {
             let rho = chain_spectral_radius(&[a1, a2], eps, t);
             assert_eq!(rho < 1.0, jury, "eps {eps}: rho {rho}");
         }
+    }
+
+    #[test]
+    fn sampled_gain_conditions_flag_a_too_small_epsilon() {
+        let names = vec!["j".to_owned()];
+        let ctx = DesignContext::new(1e-3, &names, "observer");
+        let ok = HighGain::sampled_gain_conditions(
+            "ehgo",
+            &[3.0, 2.0],
+            &[6.0, 11.0, 6.0],
+            &[0.06],
+            &ctx,
+        );
+        assert_eq!(ok.len(), 1);
+        assert_eq!(
+            ok[0].severity,
+            flexjoint_analysis::Severity::Info,
+            "{}",
+            ok[0]
+        );
+        let bad = HighGain::sampled_gain_conditions(
+            "ehgo",
+            &[3.0, 2.0],
+            &[6.0, 11.0, 6.0],
+            &[1e-3],
+            &ctx,
+        );
+        assert_eq!(bad[0].severity, flexjoint_analysis::Severity::Error);
+        assert!(
+            bad[0].message.contains("raise observer.epsilon"),
+            "{}",
+            bad[0]
+        );
     }
 
     #[test]

@@ -31,7 +31,9 @@ mod state;
 pub use difference::FiniteDifference;
 pub use ekf::{Ekf, EkfNoise};
 pub use flex::{FlexModel, Layout};
-pub use gains::{
+/// The linear-analysis toolkit the observers use, from its home
+/// [`flexjoint_analysis`].
+pub use flexjoint_analysis::{
     eigenvalues, hurwitz, polynomial_roots, spectral_radius, spectral_radius_by_powers,
 };
 pub use high_gain::{chain_spectral_radius, HighGain, HighGainGains};

@@ -1,6 +1,6 @@
 //! Fixed-step and adaptive Runge–Kutta integrators.
 
-use nalgebra::DVector;
+use nalgebra::{Complex, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
@@ -103,6 +103,56 @@ impl IntegratorConfig {
             }
         }
     }
+}
+
+impl IntegratorConfig {
+    /// The stability function `R(z)` of this kind's step (one step of
+    /// `ẏ = λ y` with step `h` maps `y` to `R(λ h) y`; the step is stable
+    /// for `|R(λ h)| ≤ 1`): [`rk4_stability`] or
+    /// [`dormand_prince_stability`].
+    #[must_use]
+    pub fn stability_function(&self) -> fn(Complex<f64>) -> Complex<f64> {
+        match self {
+            IntegratorConfig::Rk4 { .. } => rk4_stability,
+            IntegratorConfig::DormandPrince { .. } => dormand_prince_stability,
+        }
+    }
+
+    /// The sub-step the fixed-step RK4 takes over a period `dt`: `dt`
+    /// split into the fewest equal steps no longer than `step`,
+    /// `h = dt / ⌈dt/step⌉` (as [`Integrator::advance`] does). `None` for
+    /// the adaptive kind.
+    #[must_use]
+    pub fn fixed_substep(&self, dt: f64) -> Option<f64> {
+        match *self {
+            IntegratorConfig::Rk4 { step } => {
+                let k = ((dt / step) * (1.0 - 1e-12)).ceil().max(1.0);
+                Some(dt / k)
+            }
+            IntegratorConfig::DormandPrince { .. } => None,
+        }
+    }
+}
+
+/// Stability function of the classical RK4 step (the tableau of
+/// `rk4_step`): `R(z) = 1 + z + z²/2 + z³/6 + z⁴/24`, the degree-4 Taylor
+/// polynomial of `e^z` (Hairer & Wanner, *Solving ODEs II*, §IV.2). Real
+/// stability interval `[−2.785, 0]`, imaginary `|Im z| ≤ 2√2`.
+#[must_use]
+pub fn rk4_stability(z: Complex<f64>) -> Complex<f64> {
+    let one = Complex::new(1.0, 0.0);
+    one + z * (one + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))
+}
+
+/// Stability function of the 5th-order solution of Dormand–Prince 5(4)
+/// (7 stages, the tableau `A` above, weights its last row):
+/// `R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 + z⁵/120 + z⁶/600` (Hairer, Nørsett
+/// & Wanner, *Solving ODEs I*, §II.5). Real stability interval about
+/// `[−3.307, 0]`.
+#[must_use]
+pub fn dormand_prince_stability(z: Complex<f64>) -> Complex<f64> {
+    let one = Complex::new(1.0, 0.0);
+    one + z * (one + z * (0.5 + z * (1.0 / 6.0 + z * (1.0 / 24.0 + z * (1.0 / 120.0 + z / 600.0)))))
 }
 
 /// Counters of an integrator's work.
@@ -379,6 +429,52 @@ impl Integrator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `R(z) = 1 + z bᵀ (I − z A)⁻¹ 𝟙` of an explicit Runge–Kutta tableau
+    /// (strictly lower-triangular `A`, so forward substitution).
+    fn tableau_stability(a: &[&[f64]], b: &[f64], z: Complex<f64>) -> Complex<f64> {
+        let s = b.len();
+        let mut y = vec![Complex::new(0.0, 0.0); s];
+        for i in 0..s {
+            let mut v = Complex::new(1.0, 0.0);
+            for j in 0..i {
+                v += z * a[i].get(j).copied().unwrap_or(0.0) * y[j];
+            }
+            y[i] = v;
+        }
+        let by: Complex<f64> = b.iter().zip(&y).map(|(bi, yi)| yi * *bi).sum();
+        Complex::new(1.0, 0.0) + z * by
+    }
+
+    #[test]
+    fn stability_functions_match_their_tableaux() {
+        let rk4_a: [&[f64]; 4] = [&[], &[0.5], &[0.0, 0.5], &[0.0, 0.0, 1.0]];
+        let rk4_b = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
+        let dp_a: Vec<&[f64]> = A[..6].iter().map(|r| &r[..]).collect();
+        let dp_b = &A[6][..6];
+        for z in [
+            Complex::new(-1.0, 0.0),
+            Complex::new(-2.5, 1.5),
+            Complex::new(0.3, -2.0),
+            Complex::new(0.0, 2.8),
+        ] {
+            let d = rk4_stability(z) - tableau_stability(&rk4_a, &rk4_b, z);
+            assert!(d.norm() < 1e-12, "rk4 at {z}: {d}");
+            let d = dormand_prince_stability(z) - tableau_stability(&dp_a, dp_b, z);
+            assert!(d.norm() < 1e-12, "dp5 at {z}: {d}");
+        }
+        assert_eq!(
+            IntegratorConfig::default().stability_function()(Complex::new(-1.0, 0.0)),
+            rk4_stability(Complex::new(-1.0, 0.0))
+        );
+        // the RK4 step splits a period into equal sub-steps no longer than `step`
+        let c = IntegratorConfig::Rk4 { step: 4e-4 };
+        assert_eq!(c.fixed_substep(1e-3), Some(1e-3 / 3.0));
+        assert_eq!(
+            IntegratorConfig::Rk4 { step: 1e-3 }.fixed_substep(1e-3),
+            Some(1e-3)
+        );
+    }
 
     /// Harmonic oscillator ẍ = −ω² x with an exact solution.
     struct Oscillator(f64);

@@ -15,7 +15,10 @@ mod trajectory;
 
 pub use closed_loop::{Bounds, ClosedLoop, Disturbance, LoopConfig, Recorder, Sample};
 pub use error::SimError;
-pub use integrator::{Integrator, IntegratorConfig, IntegratorStats, OdeSystem};
+pub use integrator::{
+    dormand_prince_stability, rk4_stability, Integrator, IntegratorConfig, IntegratorStats,
+    OdeSystem,
+};
 pub use plant::{Energy, FlexibleDynamics, NativePlant};
 pub use rng::NoiseRng;
 pub use sensors::{Actuators, EncoderConfig, SensorConfig, Sensors};
