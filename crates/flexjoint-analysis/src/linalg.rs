@@ -279,7 +279,7 @@ mod tests {
         // ρ = 0.9 with a 2 × 2 Jordan block: the power estimate is close
         let m = DMatrix::from_row_slice(2, 2, &[0.9, 1.0, 0.0, 0.9]);
         let r = spectral_radius_by_powers(&m).unwrap();
-        assert!(r >= 0.9 - 1e-9 && r < 0.9 * 1.0003, "{r}");
+        assert!((0.9 - 1e-9..0.9 * 1.0003).contains(&r), "{r}");
         assert_eq!(spectral_radius_by_powers(&DMatrix::zeros(2, 2)), Some(0.0));
     }
 

@@ -437,8 +437,8 @@ mod tests {
         let mut y = vec![Complex::new(0.0, 0.0); s];
         for i in 0..s {
             let mut v = Complex::new(1.0, 0.0);
-            for j in 0..i {
-                v += z * a[i].get(j).copied().unwrap_or(0.0) * y[j];
+            for (j, yj) in y.iter().enumerate().take(i) {
+                v += z * a[i].get(j).copied().unwrap_or(0.0) * yj;
             }
             y[i] = v;
         }

@@ -1,5 +1,5 @@
-//! 3. Discrete-time stability: the spectral radius of the zero-order-hold
-//! loop map at the control rate, and the largest stable control period.
+//! Discrete-time stability: the spectral radius of the zero-order-hold loop map
+//! at the control rate, and the largest stable control period.
 
 use flexjoint_analysis::format::{g, g6, time_str};
 use flexjoint_analysis::{balanced_spectral_radius, zoh, Finding};

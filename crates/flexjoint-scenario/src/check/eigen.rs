@@ -1,4 +1,4 @@
-//! 1. Continuous-time closed-loop eigenvalues of `A + B K`.
+//! Continuous-time closed-loop eigenvalues of `A + B K`.
 
 use flexjoint_analysis::balanced_eigenvalues;
 use flexjoint_analysis::format::{chop, eig_str, g, vec_str};

@@ -1,6 +1,5 @@
-//! 4. Stability of the configured integrator step, `|R(λ h)| ≤ 1` with the
-//! stability function of its kind
-//! ([`IntegratorConfig::stability_function`]).
+//! Stability of the configured integrator step, `|R(λ h)| ≤ 1` with the
+//! stability function of its kind ([`IntegratorConfig::stability_function`]).
 
 use flexjoint_analysis::format::{g, time_str, vec_str, z_str};
 use flexjoint_analysis::{balanced_eigenvalues, limiting_step, Finding};

@@ -1,5 +1,5 @@
-//! 5. The observer: its gains and the spectral radius of its linearised
-//! error map over one period.
+//! The observer: its gains and the spectral radius of its linearised error map
+//! over one period.
 
 use flexjoint_analysis::format::{g, g6, time_str};
 use flexjoint_analysis::{balanced_spectral_radius, spectral_radius_by_powers, Finding};

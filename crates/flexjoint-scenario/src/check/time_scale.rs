@@ -1,5 +1,5 @@
-//! 2. Time-scale separation: the elastic modes against the controller
-//! bandwidth at the initial position.
+//! Time-scale separation: the elastic modes against the controller bandwidth at
+//! the initial position.
 
 use std::f64::consts::PI;
 
