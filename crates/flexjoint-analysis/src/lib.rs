@@ -16,7 +16,7 @@
 //! - [`Finding`], [`Severity`], [`has_errors`]: what an analysis reports,
 //!   and [`DesignConditions`], through which a component states its own
 //!   design conditions as findings;
-//! - [`format`]: how findings print numbers.
+//! - [`format`](mod@format): how findings print numbers.
 //!
 //! # Example
 //! The linearisation of a linear system returns its matrices, and the
