@@ -1,3 +1,5 @@
+use flexjoint_analysis::format::{g, vec_str};
+use flexjoint_analysis::{DesignContext, Finding};
 use flexjoint_core::{ControlInput, Controller, Error, JointParams, Transmission};
 use flexjoint_model::{gravity, rnea, Data, Model, Robot};
 use nalgebra::DVector;
@@ -131,6 +133,64 @@ impl PdGravity {
                 }
             })
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Tomei's set-point condition (Tomei 1991): the chain stiffness
+    /// [`chain_stiffness`](Self::chain_stiffness) of this controller's model
+    /// must exceed `α = max_q ‖∂G/∂q‖₂` of the plant's model `plant` over
+    /// the joint limits ([`gravity_gradient_bound_about`](crate::gains::gravity_gradient_bound_about)
+    /// the initial position `q0`); an error finding when it fails, naming
+    /// the weakest joint.
+    #[must_use]
+    pub fn tomei_condition(
+        &self,
+        plant: &Model,
+        q0: &DVector<f64>,
+        ctx: &DesignContext<'_>,
+    ) -> Vec<Finding> {
+        let chain = self.chain_stiffness();
+        let (alpha, at) = match crate::gains::gravity_gradient_bound_about(plant, q0) {
+            Ok(v) => v,
+            Err(e) => return vec![Finding::error(Finding::TOMEI, format!("∂G/∂q: {e}"))],
+        };
+        let weakest = self
+            .joints()
+            .iter()
+            .zip(self.kp().iter())
+            .enumerate()
+            .map(|(i, (j, kp))| {
+                let kpl = j.gear_ratio * j.gear_ratio * kp;
+                let s = j.stiffness().map_or(kpl, |k| k * kpl / (k + kpl));
+                (i, s)
+            })
+            .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a })
+            .0;
+        let msg = format!(
+            "chain stiffness min_i K N² kp/(K + N² kp) = {} (joint {}) vs α = max ‖∂G/∂q‖₂ ≈ {} \
+             over the joint limits (at q = {})",
+            g(chain),
+            ctx.names.get(weakest).map_or("?", String::as_str),
+            g(alpha),
+            vec_str(at.as_slice())
+        );
+        if chain > alpha {
+            vec![Finding::info(
+                Finding::TOMEI,
+                format!(
+                    "{msg}: Tomei's set-point condition holds (margin {}×)",
+                    g(chain / alpha)
+                ),
+            )]
+        } else {
+            vec![Finding::error(
+                Finding::TOMEI,
+                format!(
+                    "{msg}: Tomei's condition chain stiffness > α is violated, the PD with gravity \
+                     compensation at q_d can have other equilibria than q_d (raise {}.kp)",
+                    ctx.key
+                ),
+            )]
+        }
     }
 }
 

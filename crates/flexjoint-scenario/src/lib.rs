@@ -24,10 +24,10 @@ pub use config::{
     MetricsConfig, Mismatch, PlantKind, RapierSettings, Scenario, TrajectoryConfig,
 };
 pub use kinds::{
-    AdaptiveConfig, BuildContext, ComponentConfig, CompositeConfig, ControllerKind,
-    DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, ExactConfig, GammaConfig, HgoConfig,
-    LuenbergerConfig, NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig, ProjectionConfig,
-    Registry, Resolved, ResolvedController, ResolvedObserver,
+    AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig, ControllerKind,
+    DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation, ExactConfig, GammaConfig,
+    HgoConfig, LuenbergerConfig, NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig,
+    ProjectionConfig, Registry, Resolved, ResolvedController, ResolvedObserver,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};

@@ -47,6 +47,7 @@ use std::any::Any;
 use std::collections::BTreeMap;
 use std::fmt;
 
+use flexjoint_analysis::{DesignContext, Finding};
 use flexjoint_core::{Controller, FlexState, Observer};
 use flexjoint_model::Robot;
 use flexjoint_observers::StateObserver;
@@ -254,6 +255,37 @@ impl BuildContext<'_> {
     }
 }
 
+/// What a kind's findings for `flexjoint check` see: the robots, the
+/// initial state, and the design context (period, joint names, the key
+/// prefix of the kind's table).
+pub struct CheckContext<'a> {
+    /// The true robot (the plant's).
+    pub robot: &'a Robot,
+    /// The controller's and observer's model of it.
+    pub model_robot: &'a Robot,
+    /// The plant's initial state.
+    pub initial: &'a FlexState,
+    /// Control period, joint names, key prefix (`"controller"`,
+    /// `"observer"`).
+    pub design: DesignContext<'a>,
+}
+
+/// How an observer kind's estimate relates to the measurements, which
+/// decides how `flexjoint check` analyses the sampled loop through it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Estimation {
+    /// No observer: the controller sees the exact plant state.
+    Exact,
+    /// Backward differences of the encoder readings, `(y_k − y_(k−1))/T`.
+    BackwardDifference,
+    /// A model-based observer ([`ObserverKind::state_observer`]), analysed
+    /// on its own linearised error map.
+    ModelBased,
+    /// Anything else: only its own findings are reported.
+    Other,
+}
+
 /// A controller kind: its settings type builds the controller.
 ///
 /// Implement it for a serde struct whose fields are the keys of
@@ -272,6 +304,22 @@ pub trait ControllerKind: fmt::Debug + Send + Sync + 'static {
     /// unstable linearisation `flexjoint check` reports as a warning.
     fn is_open_loop(&self) -> bool {
         false
+    }
+
+    /// For a motor-side PD: its proportional gain `k_p` per joint (`dof`
+    /// values), so that `flexjoint check` sets each elastic mode against
+    /// the PD's own bandwidth `√(N² k_p / M_ii)` instead of the rigid closed
+    /// loop's.
+    fn motor_side_kp(&self, dof: usize) -> Option<Vec<f64>> {
+        let _ = dof;
+        None
+    }
+
+    /// The law's documented design conditions for these settings, as
+    /// `flexjoint check` reports them (none by default).
+    fn design_conditions(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let _ = ctx;
+        Vec::new()
     }
 }
 
@@ -306,12 +354,32 @@ pub trait ObserverKind: fmt::Debug + Send + Sync + 'static {
     fn estimates_disturbance(&self) -> bool {
         false
     }
+
+    /// How the estimate is formed, for the sampled-loop analysis of
+    /// `flexjoint check` (default [`Estimation::Other`]).
+    fn estimation(&self) -> Estimation {
+        Estimation::Other
+    }
+
+    /// Findings about the observer's gains for `flexjoint check` (none by
+    /// default).
+    fn gain_findings(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let _ = ctx;
+        Vec::new()
+    }
+
+    /// True when the observer's covariance must settle at the operating
+    /// point before its error map is taken (a Kalman filter).
+    fn settles_covariance(&self) -> bool {
+        false
+    }
 }
 
 /// Object-safe view of a registered kind's settings, with its name and
 /// its serialisation (for summary.json).
 trait Erased<K: ?Sized>: fmt::Debug + Send + Sync {
     fn kind(&self) -> &K;
+    fn name(&self) -> &str;
     fn to_json(&self) -> serde_json::Value;
     fn clone_box(&self) -> Box<dyn Erased<K>>;
     fn any(&self) -> &dyn Any;
@@ -331,6 +399,9 @@ macro_rules! erased_for {
         {
             fn kind(&self) -> &dyn $trait {
                 &self.config
+            }
+            fn name(&self) -> &str {
+                &self.name
             }
             fn to_json(&self) -> serde_json::Value {
                 let mut m = serde_json::Map::new();
@@ -363,6 +434,12 @@ impl<K: ?Sized> Resolved<K> {
     #[must_use]
     pub fn kind(&self) -> &K {
         self.0.kind()
+    }
+
+    /// The `kind` string it was registered under.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        self.0.name()
     }
 
     /// The settings as JSON, with `kind` first (as in summary.json).

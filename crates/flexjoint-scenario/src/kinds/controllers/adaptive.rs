@@ -10,7 +10,9 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::{fd_step, yes};
-use crate::kinds::{BuildContext, ControllerKind};
+use flexjoint_analysis::Finding;
+
+use crate::kinds::{BuildContext, CheckContext, ControllerKind};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -150,5 +152,28 @@ impl ControllerKind for AdaptiveConfig {
             AdaptiveController::new(ctx.model_robot, gains, options)
                 .map_err(ctx.component_error())?,
         ))
+    }
+
+    /// The per-joint design conditions of the law
+    /// ([`AdaptiveController::design_conditions_of`]) over the workspace.
+    fn design_conditions(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let m = ctx.model_robot;
+        let n = m.model.dof();
+        let (Ok(lambda), Ok(kd), Ok(kv)) = (
+            self.lambda.expand("controller.lambda", n),
+            self.kd.expand("controller.kd", n),
+            self.kv.expand("controller.kv", n),
+        ) else {
+            return Vec::new();
+        };
+        AdaptiveController::design_conditions_of(
+            &m.model,
+            &m.joints,
+            &lambda,
+            &kd,
+            &kv,
+            self.form,
+            &ctx.design,
+        )
     }
 }

@@ -8,7 +8,10 @@ use flexjoint_core::Controller;
 use serde::{Deserialize, Serialize};
 
 use super::{fd_step, reference, yes};
-use crate::kinds::{BuildContext, ControllerKind};
+use flexjoint_analysis::Finding;
+use nalgebra::DVector;
+
+use crate::kinds::{BuildContext, CheckContext, ControllerKind};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -53,5 +56,25 @@ impl ControllerKind for CompositeConfig {
             SingularPerturbation::new(ctx.model_robot, gains, options)
                 .map_err(ctx.component_error())?,
         ))
+    }
+
+    /// The per-joint design conditions of the composite control
+    /// ([`SingularPerturbation::design_conditions_of`]) over the workspace.
+    fn design_conditions(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let m = ctx.model_robot;
+        let n = m.model.dof();
+        let (Ok(kp), Ok(kd), Ok(kv)) = (
+            self.kp.expand("controller.kp", n),
+            self.kd.expand("controller.kd", n),
+            self.kv.expand("controller.kv", n),
+        ) else {
+            return Vec::new();
+        };
+        let gains = CompositeGains {
+            kp: DVector::from_vec(kp),
+            kd: DVector::from_vec(kd),
+            kv: DVector::from_vec(kv),
+        };
+        SingularPerturbation::design_conditions_of(&m.model, &m.joints, &gains, &ctx.design)
     }
 }

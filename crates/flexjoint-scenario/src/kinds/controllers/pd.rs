@@ -5,7 +5,10 @@ use flexjoint_control::{PdGravity, PdMode};
 use flexjoint_core::Controller;
 use serde::{Deserialize, Serialize};
 
-use crate::kinds::{BuildContext, ControllerKind};
+use flexjoint_analysis::Finding;
+use nalgebra::DVector;
+
+use crate::kinds::{BuildContext, CheckContext, ControllerKind};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -38,5 +41,31 @@ impl ControllerKind for PdConfig {
             )
             .map_err(ctx.component_error())?,
         ))
+    }
+
+    fn motor_side_kp(&self, dof: usize) -> Option<Vec<f64>> {
+        self.kp.expand("controller.kp", dof).ok()
+    }
+
+    /// Tomei's set-point condition ([`PdGravity::tomei_condition`]) on the
+    /// controller's model against the plant's gravity gradient.
+    fn design_conditions(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let n = ctx.model_robot.model.dof();
+        let (Ok(kp), Ok(kd)) = (
+            self.kp.expand("controller.kp", n),
+            self.kd.expand("controller.kd", n),
+        ) else {
+            return Vec::new();
+        };
+        let pd = PdGravity::new(
+            ctx.model_robot,
+            DVector::from_vec(kp),
+            DVector::from_vec(kd),
+            self.mode,
+        );
+        match pd {
+            Ok(pd) => pd.tomei_condition(&ctx.robot.model, &ctx.initial.q, &ctx.design),
+            Err(e) => vec![Finding::error(Finding::TOMEI, e.to_string())],
+        }
     }
 }

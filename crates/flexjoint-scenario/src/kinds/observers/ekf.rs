@@ -6,7 +6,10 @@ use flexjoint_observers::{Ekf, EkfNoise, StateObserver};
 use serde::{Deserialize, Serialize};
 
 use super::{with_offset, EstimateOffset};
-use crate::kinds::{BuildContext, ObserverKind};
+use flexjoint_analysis::format::vec_str;
+use flexjoint_analysis::Finding;
+
+use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
 use crate::ScenarioError;
 
 /// Settings of the extended Kalman filter.
@@ -84,5 +87,29 @@ impl ObserverKind for EkfConfig {
         let obs = Ekf::new(m, &noise, self.disturbance, &ctx.initial.q, ctx.period)
             .map_err(ctx.component_error())?;
         Ok(Some(Box::new(obs)))
+    }
+
+    fn estimation(&self) -> Estimation {
+        Estimation::ModelBased
+    }
+
+    /// The state count and the noise settings.
+    fn gain_findings(&self, _: &CheckContext<'_>) -> Vec<Finding> {
+        vec![Finding::info(
+            Finding::OBSERVER,
+            format!(
+                "kind = ekf: {} states per elastic joint; process noise q = {}, measurement \
+                 noise r = {}",
+                if self.disturbance { 5 } else { 4 },
+                self.q.as_deref().map_or("default".to_owned(), vec_str),
+                self.r
+                    .as_deref()
+                    .map_or("from the encoders".to_owned(), vec_str)
+            ),
+        )]
+    }
+
+    fn settles_covariance(&self) -> bool {
+        true
     }
 }

@@ -6,7 +6,9 @@ use flexjoint_observers::{HighGain, HighGainGains, StateObserver};
 use serde::{Deserialize, Serialize};
 
 use super::{with_offset, EstimateOffset};
-use crate::kinds::{BuildContext, ObserverKind};
+use flexjoint_analysis::Finding;
+
+use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -117,6 +119,14 @@ impl ObserverKind for EhgoConfig {
     fn estimates_disturbance(&self) -> bool {
         true
     }
+
+    fn estimation(&self) -> Estimation {
+        Estimation::ModelBased
+    }
+
+    fn gain_findings(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        sampled_gain_findings("ehgo", &self.epsilon, &self.alpha, &self.beta, ctx)
+    }
 }
 
 impl ObserverKind for HgoConfig {
@@ -136,4 +146,27 @@ impl ObserverKind for HgoConfig {
         let obs = HighGain::hgo(m, &g).map_err(ctx.component_error())?;
         Ok(Some(Box::new(obs)))
     }
+
+    fn estimation(&self) -> Estimation {
+        Estimation::ModelBased
+    }
+
+    fn gain_findings(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        sampled_gain_findings("hgo", &self.epsilon, &self.alpha, &self.beta, ctx)
+    }
+}
+
+/// The sampled gain conditions of either variant
+/// ([`HighGain::sampled_gain_conditions`]).
+fn sampled_gain_findings(
+    kind: &str,
+    epsilon: &PerJoint,
+    alpha: &[f64],
+    beta: &[f64],
+    ctx: &CheckContext<'_>,
+) -> Vec<Finding> {
+    let Ok(eps) = epsilon.expand("observer.epsilon", ctx.model_robot.model.dof()) else {
+        return Vec::new();
+    };
+    HighGain::sampled_gain_conditions(kind, alpha, beta, &eps, &ctx.design)
 }

@@ -6,7 +6,10 @@ use flexjoint_observers::{Luenberger, LuenbergerPoles, StateObserver};
 use serde::{Deserialize, Serialize};
 
 use super::{with_offset, EstimateOffset};
-use crate::kinds::{BuildContext, ObserverKind};
+use flexjoint_analysis::format::{g, vec_str};
+use flexjoint_analysis::Finding;
+
+use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
 use crate::ScenarioError;
 
 /// Settings of the Luenberger observer.
@@ -59,5 +62,28 @@ impl ObserverKind for LuenbergerConfig {
         let obs =
             Luenberger::new(m, ctx.initial, &poles, ctx.period).map_err(ctx.component_error())?;
         Ok(Some(Box::new(obs)))
+    }
+
+    fn estimation(&self) -> Estimation {
+        Estimation::ModelBased
+    }
+
+    /// The poles and where the sampled design places them, `z = e^(pT)`.
+    fn gain_findings(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
+        let t = ctx.design.period;
+        let z = |p: &[f64]| -> Vec<f64> { p.iter().map(|s| (s * t).exp()).collect() };
+        vec![Finding::info(
+            Finding::OBSERVER,
+            format!(
+                "kind = luenberger: linearised at the initial state (friction reduced to \
+                 its viscous part); poles {} 1/s (link), {} 1/s (motor), placed as z = e^(pT) \
+                 = {} and {} at {} Hz",
+                vec_str(&self.link_poles),
+                vec_str(&self.motor_poles),
+                vec_str(&z(&self.link_poles)),
+                vec_str(&z(&self.motor_poles)),
+                g(ctx.design.rate_hz)
+            ),
+        )]
     }
 }

@@ -4,7 +4,9 @@
 use flexjoint_core::Observer;
 use serde::{Deserialize, Serialize};
 
-use crate::kinds::{BuildContext, ObserverKind};
+use flexjoint_analysis::Finding;
+
+use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
 use crate::ScenarioError;
 
 /// No settings.
@@ -15,5 +17,16 @@ pub struct NoObserverConfig {}
 impl ObserverKind for NoObserverConfig {
     fn build(&self, _: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
         Ok(None)
+    }
+
+    fn estimation(&self) -> Estimation {
+        Estimation::Exact
+    }
+
+    fn gain_findings(&self, _: &CheckContext<'_>) -> Vec<Finding> {
+        vec![Finding::info(
+            Finding::OBSERVER,
+            "kind = none (the controller sees the exact state): no observer gains to check",
+        )]
     }
 }
