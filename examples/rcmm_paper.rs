@@ -77,7 +77,7 @@ fn run_with(file: &Path, sets: &[String], out: Option<&Path>) -> Result<(String,
 fn identification(dir: &Path, out: &Path) -> Result<String> {
     let id_out = out.join("identification");
     let id =
-        flexjoint::ident::identify(&dir.join("identification.toml"), &[], &id_out, &mut |s| {
+        flexjoint::scenario::identify(&dir.join("identification.toml"), &[], &id_out, &mut |s| {
             eprintln!("identification: {s}")
         })?;
     let rms = |k: &str| -> String {

@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use flexjoint_core::{JointParams, Transmission};
+use flexjoint_core::JointParams;
 use nalgebra::DVector;
 
 use crate::filter::{derivative, second_derivative, Butterworth2};
@@ -248,17 +248,13 @@ pub fn process(
     for k in 0..m {
         samples.tau.push(DVector::from_fn(n, |j, _| {
             let jp = &joints[j];
-            let ng = jp.gear_ratio;
-            match jp.transmission {
-                Transmission::Elastic { stiffness } => {
-                    stiffness * (rec.theta[j][k] / ng - rec.q[j][k])
-                }
-                Transmission::Rigid => {
+            jp.spring_torque(rec.q[j][k], rec.theta[j][k])
+                .unwrap_or_else(|| {
+                    let ng = jp.gear_ratio;
                     ng * (rec.tau[j][k]
                         - jp.motor_inertia * ng * qdd[j][k]
                         - jp.motor_damping * ng * qd[j][k])
-                }
-            }
+                })
         }));
     }
     let edge = 2.0 / p.cutoff_hz;

@@ -2,9 +2,9 @@
 //! with the Stribeck exponents found by variable projection and a final
 //! Levenberg–Marquardt polish, and standard errors from the covariance.
 
-use flexjoint_scenario::FitMethod;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
+use crate::config::FitMethod;
 use crate::regression::{Stacked, Structure};
 use crate::IdentError;
 

@@ -13,25 +13,32 @@
 //!   coefficients, with the Stribeck exponents by variable projection;
 //!   ordinary and weighted least squares with standard errors; rank
 //!   deficiency reported by parameter name;
-//! - [`identify`]: the whole procedure of `flexjoint identify` — design,
-//!   excitation run, fit, validation on the scenario's own trajectory, and
-//!   `identified.json`, `identified-model.toml` (a robot file the
-//!   controllers read with `model = "…"`) and a torque plot.
+//! - [`identified`]: the identified robot, link inertials consistent with
+//!   the estimated base parameters and the estimated friction;
+//! - [`config`]: the settings of an identification ([`IdentificationConfig`],
+//!   the `[identification]` table of a scenario file, and [`FitMethod`]).
+//!
+//! The crate holds the algorithms only, on arrays, models and records; it
+//! runs no simulation. The whole procedure of `flexjoint identify`
+//! (simulating the excitation and validation runs, the report and the
+//! plots) is `flexjoint_scenario::identify`.
 
 #![warn(missing_docs)]
 
+pub mod config;
 pub mod data;
 pub mod excitation;
 pub mod filter;
 pub mod fit;
-mod pipeline;
+pub mod identified;
 pub mod regression;
 
+pub use config::{FitMethod, IdentificationConfig};
 pub use data::{process, Processed, Processing, Record};
 pub use excitation::{design, DesignOptions, Excitation, ExcitationBounds};
 pub use filter::Butterworth2;
 pub use fit::{fit, Fit};
-pub use pipeline::{identify, Identified};
+pub use identified::{identified_robot, standard_parameters, IdentifiedRobot, StandardMapping};
 pub use regression::{Samples, Stacked, Structure};
 
 /// Errors of identification.
@@ -60,14 +67,5 @@ pub enum IdentError {
 impl From<flexjoint_model::ModelError> for IdentError {
     fn from(e: flexjoint_model::ModelError) -> Self {
         Self::Input(e.to_string())
-    }
-}
-
-impl From<flexjoint_scenario::ScenarioError> for IdentError {
-    fn from(e: flexjoint_scenario::ScenarioError) -> Self {
-        match e {
-            flexjoint_scenario::ScenarioError::Output(m) => Self::Output(m),
-            other => Self::Input(other.to_string()),
-        }
     }
 }

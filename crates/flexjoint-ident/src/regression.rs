@@ -2,7 +2,7 @@
 //! function of the base inertial parameters and the Coulomb, stiction and
 //! viscous friction coefficients, nonlinear only in the Stribeck exponents.
 
-use flexjoint_core::JointParams;
+use flexjoint_core::{JointParams, Stribeck};
 use flexjoint_model::{base_regressor, BaseParameters, Data, Model};
 use nalgebra::{DMatrix, DVector};
 
@@ -56,6 +56,16 @@ impl Structure {
     #[must_use]
     pub fn dof(&self) -> usize {
         self.joints.len()
+    }
+
+    /// A friction law carrying only joint `i`'s smoothing velocity: its
+    /// [`Stribeck::smooth_sign`] is the regularised sign `s(v)` of the
+    /// friction columns.
+    fn sign(&self, i: usize) -> Stribeck {
+        Stribeck {
+            smoothing_velocity: self.smoothing[i],
+            ..Stribeck::none()
+        }
     }
 
     /// Friction coefficients per joint that enter linearly (Coulomb,
@@ -285,10 +295,10 @@ impl Stacked {
     /// The three friction columns of joint `i` (Coulomb, stiction for
     /// exponent `f4`, viscous) at the kept samples.
     fn friction_columns(&self, s: &Structure, i: usize, f4: f64) -> [Vec<f64>; 3] {
-        let vs = s.smoothing[i];
+        let f = s.sign(i);
         [
-            self.friction_column(i, |v| (v / vs).tanh()),
-            self.friction_column(i, |v| (-f4 * v.abs()).exp() * (v / vs).tanh()),
+            self.friction_column(i, |v| f.smooth_sign(v)),
+            self.friction_column(i, |v| (-f4 * v.abs()).exp() * f.smooth_sign(v)),
             self.friction_column(i, |v| v),
         ]
     }
@@ -296,15 +306,15 @@ impl Stacked {
     /// The stiction column of joint `i` for exponent `f4`.
     #[must_use]
     pub fn stiction_column(&self, s: &Structure, i: usize, f4: f64) -> Vec<f64> {
-        let vs = s.smoothing[i];
-        self.friction_column(i, |v| (-f4 * v.abs()).exp() * (v / vs).tanh())
+        let f = s.sign(i);
+        self.friction_column(i, |v| (-f4 * v.abs()).exp() * f.smooth_sign(v))
     }
 
     /// `∂/∂f4` of the stiction column of joint `i` (per unit stiction).
     #[must_use]
     pub fn stiction_slope(&self, s: &Structure, i: usize, f4: f64) -> Vec<f64> {
-        let vs = s.smoothing[i];
-        self.friction_column(i, |v| -v.abs() * (-f4 * v.abs()).exp() * (v / vs).tanh())
+        let f = s.sign(i);
+        self.friction_column(i, |v| -v.abs() * (-f4 * v.abs()).exp() * f.smooth_sign(v))
     }
 
     /// The full linear regressor `[Y_B, friction columns]` for Stribeck

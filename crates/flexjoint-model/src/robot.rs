@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use flexjoint_core::{JointParams, Stribeck, Transmission};
 use nalgebra::Vector3;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::urdf::one_line;
 use crate::{Model, ModelError};
@@ -60,38 +60,169 @@ pub struct Robot {
     pub source: PathBuf,
 }
 
-#[derive(Debug, Deserialize)]
+/// The content of a robot TOML file, as it is read and written: the
+/// schema of [`Robot::from_toml_str`] and [`Robot::to_toml`].
+///
+/// Reading it does not check it against the URDF; [`Robot::from_robot_file`]
+/// does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RobotToml {
-    name: Option<String>,
-    urdf: PathBuf,
-    gravity: Option<[f64; 3]>,
-    #[serde(default)]
-    joints: BTreeMap<String, JointToml>,
-    #[serde(default)]
-    links: BTreeMap<String, LinkToml>,
+pub struct RobotFile {
+    /// Robot name (default: the URDF robot name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The URDF, relative to the robot file.
+    pub urdf: PathBuf,
+    /// Gravity in the URDF root frame, m/s² (default: the model's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<[f64; 3]>,
+    /// Transmission and friction data by URDF joint name.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub joints: BTreeMap<String, JointEntry>,
+    /// Inertials that replace the URDF's, by link name.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub links: BTreeMap<String, LinkEntry>,
 }
 
-#[derive(Debug, Deserialize)]
+/// A `[links.<name>]` table: the inertial of a moving body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct LinkToml {
-    mass: f64,
-    com: [f64; 3],
-    inertia: [f64; 6],
+pub struct LinkEntry {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass in the link frame, m.
+    pub com: [f64; 3],
+    /// `[ixx, ixy, ixz, iyy, iyz, izz]` about the centre of mass in link
+    /// axes, kg·m².
+    pub inertia: [f64; 6],
 }
 
-#[derive(Debug, Deserialize)]
+/// A `[joints.<name>]` table: the transmission data of one joint (see
+/// [`JointParams`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct JointToml {
-    stiffness: Option<f64>,
+pub struct JointEntry {
+    /// Stiffness K of an elastic joint (absent for a rigid one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
+    /// `true` for a rigid joint (then no stiffness).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub rigid: bool,
+    /// Gear ratio N.
+    pub gear_ratio: f64,
+    /// Motor inertia J, kg·m².
+    pub motor_inertia: f64,
+    /// Motor damping B, N·m·s/rad (default 0).
     #[serde(default)]
-    rigid: bool,
-    gear_ratio: f64,
-    motor_inertia: f64,
+    pub motor_damping: f64,
+    /// Link-side friction (default none).
     #[serde(default)]
-    motor_damping: f64,
-    #[serde(default)]
-    friction: Stribeck,
+    pub friction: Stribeck,
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // the signature serde's skip_serializing_if expects
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+impl From<&JointParams> for JointEntry {
+    fn from(j: &JointParams) -> Self {
+        Self {
+            stiffness: j.stiffness(),
+            rigid: !j.is_elastic(),
+            gear_ratio: j.gear_ratio,
+            motor_inertia: j.motor_inertia,
+            motor_damping: j.motor_damping,
+            friction: j.friction,
+        }
+    }
+}
+
+impl RobotFile {
+    /// Parses robot TOML text; `path` names it in errors.
+    ///
+    /// # Errors
+    /// [`ModelError::Parse`] with the line, column and key of malformed TOML
+    /// or of a key the schema does not have.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ModelError> {
+        toml::from_str(text).map_err(|e| ModelError::Parse {
+            path: path.display().to_string(),
+            message: describe_toml_error(text, &e),
+        })
+    }
+
+    /// Reads a robot TOML file.
+    ///
+    /// # Errors
+    /// [`ModelError::Io`] for an unreadable file, else as
+    /// [`RobotFile::from_toml_str`].
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// The file of `robot` naming `urdf`: its name, gravity, every joint's
+    /// transmission data and, as `[links.<name>]`, the inertial of every
+    /// moving body (mass, centre of mass and inertia about it, from the
+    /// model's inertial parameters).
+    #[must_use]
+    pub fn of_robot(robot: &Robot, urdf: &Path) -> Self {
+        let g = robot.model.gravity();
+        let joints = robot
+            .model
+            .joint_names()
+            .zip(&robot.joints)
+            .map(|(name, j)| (name.to_owned(), JointEntry::from(j)))
+            .collect();
+        let links = robot
+            .model
+            .bodies()
+            .iter()
+            .map(|b| {
+                let c = b.inertia.com();
+                let ic = b.inertia.inertia_com();
+                let entry = LinkEntry {
+                    mass: b.inertia.mass,
+                    com: [c.x, c.y, c.z],
+                    inertia: [
+                        ic[(0, 0)],
+                        ic[(0, 1)],
+                        ic[(0, 2)],
+                        ic[(1, 1)],
+                        ic[(1, 2)],
+                        ic[(2, 2)],
+                    ],
+                };
+                (b.link.clone(), entry)
+            })
+            .collect();
+        Self {
+            name: Some(robot.name.clone()),
+            urdf: urdf.to_path_buf(),
+            gravity: Some([g.x, g.y, g.z]),
+            joints,
+            links,
+        }
+    }
+
+    /// The file as TOML text (every number written so that it reads back
+    /// to the same bits).
+    ///
+    /// # Errors
+    /// [`ModelError::Invalid`] if the serializer rejects a value.
+    pub fn to_toml(&self) -> Result<String, ModelError> {
+        toml::to_string(self).map_err(|e| {
+            ModelError::invalid(
+                &self.urdf.display().to_string(),
+                "robot file",
+                format!("cannot be written as TOML: {}", one_line(&e.to_string())),
+            )
+        })
+    }
 }
 
 /// Renders a TOML parse or schema error as one line: line, column, the
@@ -157,11 +288,16 @@ impl Robot {
     /// # Errors
     /// As [`Robot::from_file`].
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Self, ModelError> {
+        Self::from_robot_file(RobotFile::from_toml_str(text, path)?, path)
+    }
+
+    /// The robot of a parsed robot file read from `path` (relative URDF
+    /// paths are resolved against its directory).
+    ///
+    /// # Errors
+    /// As [`Robot::from_file`].
+    pub fn from_robot_file(file: RobotFile, path: &Path) -> Result<Self, ModelError> {
         let shown = path.display().to_string();
-        let file: RobotToml = toml::from_str(text).map_err(|e| ModelError::Parse {
-            path: shown.clone(),
-            message: describe_toml_error(text, &e),
-        })?;
         let urdf_path = path.parent().unwrap_or(Path::new("")).join(&file.urdf);
         let mut model = Model::from_urdf_file(&urdf_path)?;
         if let Some(g) = file.gravity {
@@ -235,13 +371,24 @@ impl Robot {
             source: path.to_path_buf(),
         })
     }
+
+    /// The robot file of this robot naming `urdf` (written relative to the
+    /// file's directory), as TOML: see [`RobotFile::of_robot`]. Reading the
+    /// text back with [`Robot::from_toml_str`] gives the same joint data and
+    /// a model with these inertials.
+    ///
+    /// # Errors
+    /// As [`RobotFile::to_toml`].
+    pub fn to_toml(&self, urdf: &Path) -> Result<String, ModelError> {
+        RobotFile::of_robot(self, urdf).to_toml()
+    }
 }
 
 /// Replaces the inertials of the bodies named in `links` (mass, centre of
 /// mass, inertia about the centre of mass in link axes).
 fn override_inertials(
     model: Model,
-    links: &BTreeMap<String, LinkToml>,
+    links: &BTreeMap<String, LinkEntry>,
     shown: &str,
 ) -> Result<Model, ModelError> {
     let mut pi = model.inertial_parameters();
@@ -271,4 +418,63 @@ fn override_inertials(
             .copy_from_slice(&body.to_parameters());
     }
     model.with_inertial_parameters(&pi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rcmm_path() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/rcmm.toml")
+    }
+
+    /// A robot written by `to_toml` next to its URDF reads back with the
+    /// same joint data, name, gravity and inertial parameters, bit for bit.
+    #[test]
+    fn written_robot_file_reads_back_identically() {
+        let path = rcmm_path();
+        let robot = Robot::from_file(&path).unwrap();
+        let text = robot.to_toml(Path::new("rcmm.urdf")).unwrap();
+        let back = Robot::from_toml_str(&text, &path).unwrap();
+        assert_eq!(back.name, robot.name);
+        assert_eq!(back.joints, robot.joints);
+        assert_eq!(back.model.gravity(), robot.model.gravity());
+        assert_eq!(back.model.dof(), robot.model.dof());
+        let (a, b) = (
+            robot.model.inertial_parameters(),
+            back.model.inertial_parameters(),
+        );
+        for k in 0..a.len() {
+            assert!(
+                (a[k] - b[k]).abs() <= 1e-15 * a.amax(),
+                "parameter {k}: {} vs {}",
+                a[k],
+                b[k]
+            );
+        }
+        // a file written from a file read back is the same file
+        let again = back.to_toml(Path::new("rcmm.urdf")).unwrap();
+        assert_eq!(
+            Robot::from_toml_str(&again, &path).unwrap(),
+            back,
+            "{text}\n---\n{again}"
+        );
+        assert_eq!(
+            RobotFile::from_toml_str(&text, &path).unwrap(),
+            RobotFile::of_robot(&robot, Path::new("rcmm.urdf"))
+        );
+    }
+
+    /// Rigid joints are written as `rigid = true` without a stiffness.
+    #[test]
+    fn rigid_joints_are_written_as_rigid() {
+        let path = rcmm_path();
+        let mut robot = Robot::from_file(&path).unwrap();
+        robot.joints[1] = JointParams::rigid(50.0, 1e-5, 0.0, Stribeck::none());
+        let text = robot.to_toml(Path::new("rcmm.urdf")).unwrap();
+        let back = Robot::from_toml_str(&text, &path).unwrap();
+        assert_eq!(back.joints, robot.joints);
+        let file = RobotFile::from_toml_str(&text, &path).unwrap();
+        assert!(file.joints["q2"].rigid && file.joints["q2"].stiffness.is_none());
+    }
 }

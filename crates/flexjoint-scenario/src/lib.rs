@@ -1,7 +1,8 @@
 //! Scenario files: a TOML description of a run (robot, plant, integrator,
 //! trajectory, controller, observer, sensors, actuator limits, model
 //! mismatch, metrics window), the components built from it, the run, and
-//! its outputs (trace.csv, summary.json, plots).
+//! its outputs (trace.csv, summary.json, plots); and [`identify`], the
+//! identification of a scenario's robot from simulated or measured runs.
 
 #![warn(missing_docs)]
 
@@ -10,6 +11,7 @@ mod check;
 mod compare;
 mod config;
 mod controllers;
+mod identify;
 mod per_joint;
 mod plots;
 mod run;
@@ -20,13 +22,14 @@ pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
 pub use config::{
-    ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, FitMethod,
-    IdentificationConfig, InitialState, MetricsConfig, Mismatch, ObserverConfig, PlantKind,
-    RapierSettings, Scenario, TrajectoryConfig,
+    ActuatorConfig, ControllerConfig, DisturbanceConfig, EstimateOffset, InitialState,
+    MetricsConfig, Mismatch, ObserverConfig, PlantKind, RapierSettings, Scenario, TrajectoryConfig,
 };
 pub use controllers::{
     AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, ProjectionConfig,
 };
+pub use flexjoint_ident::{FitMethod, IdentificationConfig};
+pub use identify::{identify, Identified};
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};
 pub use run::{run, run_recorded, summary, write_outputs, RunOutput};
@@ -43,6 +46,9 @@ pub enum ScenarioError {
     /// An output could not be written.
     #[error("{0}")]
     Output(String),
+    /// An identification step failed (see [`identify`]).
+    #[error(transparent)]
+    Ident(#[from] flexjoint_ident::IdentError),
 }
 
 pub(crate) use flexjoint_model::describe_toml_error as toml_error_line;

@@ -23,7 +23,8 @@ fn tracking_rms(file: &Path, sets: &[String]) -> Vec<f64> {
 fn exact_control_with_the_identified_model_tracks_below_one_mrad() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/scenarios");
     let out = std::env::temp_dir().join(format!("flexjoint-ident-ctrl-{}", std::process::id()));
-    flexjoint_ident::identify(&root.join("identification.toml"), &[], &out, &mut |_| {}).unwrap();
+    flexjoint_scenario::identify(&root.join("identification.toml"), &[], &out, &mut |_| {})
+        .unwrap();
     let model = out.join("identified-model.toml");
     let set = vec![format!("model={:?}", model.display().to_string())];
 

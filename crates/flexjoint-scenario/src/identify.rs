@@ -1,23 +1,25 @@
-//! `flexjoint identify`: design, excite, fit, validate, write.
+//! `flexjoint identify`: design, excite, fit, validate, write. The
+//! algorithms are those of `flexjoint_ident`; this module runs the
+//! excitation and validation as scenarios and writes the report, the
+//! identified robot file and the plot.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use flexjoint_core::{JointParams, Transmission};
-use flexjoint_model::{JointKind, Model, Robot};
-use flexjoint_scenario::{
-    build, plot_series, run_recorded, IdentificationConfig, InitialState, Panel, PerJoint,
-    Scenario, Series, TrajectoryConfig,
+use flexjoint_core::Transmission;
+use flexjoint_ident::fit::{joint_rms, STRIBECK_RANGE};
+use flexjoint_ident::{
+    design, fit, identified_robot, process, DesignOptions, Fit, FitMethod, IdentError, Processing,
+    Record, Stacked, Structure,
 };
+use flexjoint_model::{JointKind, Robot, RobotFile};
 use flexjoint_sim::Sample;
 use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
 
-use crate::data::{process, Processing, Record};
-use crate::excitation::{design, DesignOptions, ExcitationBounds};
-use crate::fit::{fit, joint_rms, Fit, STRIBECK_RANGE};
-use crate::regression::{Stacked, Structure};
-use crate::IdentError;
+use crate::{
+    build, plot_series, run_recorded, InitialState, Panel, PerJoint, Scenario, ScenarioError,
+    Series, TrajectoryConfig,
+};
 
 /// What [`identify`] produced.
 #[derive(Debug, Clone)]
@@ -34,8 +36,8 @@ pub struct Identified {
     pub robot: Option<Robot>,
 }
 
-fn input(m: impl Into<String>) -> IdentError {
-    IdentError::Input(m.into())
+fn input(m: impl Into<String>) -> ScenarioError {
+    ScenarioError::Input(m.into())
 }
 
 /// Runs the identification of a scenario file and writes into `out`:
@@ -60,22 +62,24 @@ fn input(m: impl Into<String>) -> IdentError {
 /// `progress` receives one line per stage.
 ///
 /// # Errors
-/// [`IdentError::Input`] for a bad scenario or data file;
-/// [`IdentError::Unidentifiable`] when the excitation does not determine
-/// every parameter; [`IdentError::Runtime`] when a run diverges or the
-/// identified inertials are not physically valid (the outputs written up
-/// to then remain).
+/// [`ScenarioError::Input`] for a bad scenario file; [`ScenarioError::Ident`]
+/// with [`IdentError::Input`] for a bad data file or identification
+/// setting, [`IdentError::Unidentifiable`] when the excitation does not
+/// determine every parameter, [`IdentError::Runtime`] when a run diverges
+/// or the identified inertials are not physically valid (the outputs
+/// written up to then remain); [`ScenarioError::Output`] or
+/// [`IdentError::Output`] when an output cannot be written.
 pub fn identify(
     path: &Path,
     overrides: &[String],
     out: &Path,
     progress: &mut dyn FnMut(&str),
-) -> Result<Identified, IdentError> {
+) -> Result<Identified, ScenarioError> {
     let source = path.display().to_string();
     let (scenario, dir) = Scenario::from_file(path, overrides)?;
     let cfg = scenario.identification.clone().unwrap_or_default();
     std::fs::create_dir_all(out)
-        .map_err(|e| IdentError::Output(format!("{}: cannot create: {e}", out.display())))?;
+        .map_err(|e| ScenarioError::Output(format!("{}: cannot create: {e}", out.display())))?;
 
     if cfg.data.is_none() {
         #[allow(clippy::cast_precision_loss)]
@@ -109,7 +113,7 @@ pub fn identify(
     };
 
     // excitation
-    let bounds = excitation_bounds(&model, &cfg, &joints, &source)?;
+    let bounds = cfg.excitation_bounds(&model, &joints, &source)?;
     let omega = 2.0 * std::f64::consts::PI * cfg.base_frequency_hz;
     progress("designing the excitation");
     let exc = design(
@@ -162,7 +166,7 @@ pub fn identify(
             let rec = simulate(s, &dir, &source)?;
             rec.write_csv(&out.join("excitation.csv"), &joints, &prismatic)?;
             if let Some(e) = rec.error.clone() {
-                return Err(IdentError::Runtime(format!(
+                return Err(runtime(format!(
                     "excitation run: {e} (record so far in {}); the scenario's [controller] must \
                      track the designed excitation: tune it, or make the excitation gentler with \
                      identification.amplitude and identification.max_velocity",
@@ -196,7 +200,7 @@ pub fn identify(
             let rec = simulate(scenario.clone(), &dir, &source)?;
             rec.write_csv(&out.join("validation.csv"), &joints, &prismatic)?;
             if let Some(e) = rec.error {
-                return Err(IdentError::Runtime(format!("validation run: {e}")));
+                return Err(runtime(format!("validation run: {e}")));
             }
             rec.record
         }
@@ -238,57 +242,22 @@ pub fn identify(
 
     // identified model
     let estimate = concat(&result.linear, &result.stribeck);
-    let pi0 = prior.model.inertial_parameters();
-    let beta = result.linear.rows(0, structure.base.len()).into_owned();
     let mut model_error = None;
     let mut id_robot = None;
-    let nbase = structure.base.len();
-    let beta_std = result.std_err.rows(0, nbase).into_owned();
     let mut mapping_json = Value::Null;
     // friction coefficients estimated below zero (not significant, or a
     // model error) enter the model file as zero
     let mut clamped: Vec<String> = Vec::new();
-    match consistent_parameters(
-        &prior.model,
-        structure.base.projection(),
-        &pi0,
-        &beta,
-        &beta_std,
-    ) {
-        Err(e) => model_error = Some(e),
-        Ok(map) => {
+    match identified_robot(&prior, &structure, &result, truth_robot.model.gravity()) {
+        Err(e) => model_error = Some(e.to_string()),
+        Ok(idr) => {
             mapping_json = json!({
-                "body_scale": map.body_scale,
-                "correction_fraction": map.fraction,
-                "base_residual_relative": map.base_residual,
+                "body_scale": idr.body_scale,
+                "correction_fraction": idr.fraction,
+                "base_residual_relative": idr.base_residual,
             });
-            let mut m = map.model;
-            m.set_gravity(*truth_robot.model.gravity());
-            let mut r = prior.clone();
-            r.model = m;
-            let fp = structure.friction_per_joint();
-            let nb = structure.base.len();
-            for (i, j) in r.joints.iter_mut().enumerate() {
-                let x = &result.linear;
-                let mut take = |what: &str, v: f64| {
-                    if v < 0.0 {
-                        clamped.push(format!("{}.{what}", joints[i]));
-                        0.0
-                    } else {
-                        v
-                    }
-                };
-                j.friction.coulomb = take("coulomb", x[nb + fp * i]);
-                if structure.stribeck {
-                    j.friction.stiction = take("stiction", x[nb + fp * i + 1]);
-                    j.friction.viscous = take("viscous", x[nb + fp * i + 2]);
-                    j.friction.stribeck = result.stribeck[i];
-                } else {
-                    j.friction.stiction = 0.0;
-                    j.friction.viscous = take("viscous", x[nb + fp * i + 1]);
-                }
-            }
-            id_robot = Some(r);
+            clamped = idr.clamped;
+            id_robot = Some(idr.robot);
         }
     }
 
@@ -327,7 +296,7 @@ pub fn identify(
     let report = json!({
         "scenario": source,
         "joints": joints,
-        "method": match cfg.method { flexjoint_scenario::FitMethod::Ols => "ols", flexjoint_scenario::FitMethod::Wls => "wls" },
+        "method": match cfg.method { FitMethod::Ols => "ols", FitMethod::Wls => "wls" },
         "data": if simulated { "simulated" } else { "measured" },
         "rows": result.rows,
         "parameters": params,
@@ -377,13 +346,13 @@ pub fn identify(
             "Measured and predicted joint torques (validation)",
             &panels,
         )
-        .map_err(IdentError::Output)?;
+        .map_err(ScenarioError::Output)?;
     }
 
     if let Some(r) = &id_robot {
         write_model_file(r, &prior, scenario.stiffness_scale, out)?;
     } else if let Some(e) = report["model_error"].as_str() {
-        return Err(IdentError::Runtime(format!(
+        return Err(runtime(format!(
             "{e}; identified.json is written, identified-model.toml is not"
         )));
     }
@@ -393,111 +362,6 @@ pub fn identify(
         names,
         truth,
         robot: id_robot,
-    })
-}
-
-/// How the identified base parameters were mapped onto standard
-/// parameters of the links.
-#[derive(Debug, Clone)]
-struct Mapping {
-    model: Model,
-    body_scale: Vec<f64>,
-    fraction: f64,
-    base_residual: f64,
-}
-
-/// Standard parameters `π` for the identified base parameters `β̂`, kept
-/// physically valid. Only `P π` is identifiable; the rest comes from the
-/// prior `π₀`:
-///
-/// 1. per-body scale factors `α_b > 0`, least squares of
-///    `Σ_b α_b P π₀,b ≈ β̂` weighted by the inverse standard errors (a
-///    scaled body stays physically valid);
-/// 2. from `π_s = α ⊙ π₀`, the correction `Δπ` with `P (π_s + Δπ) = β̂`
-///    that is smallest relative to the parameter sizes: minimises
-///    `Σ_j (Δπ_j / s_j)²`, `s_j = |π_s,j| + 10⁻⁴ ‖π_s‖_∞`, so
-///    `Δπ = S² Pᵀ (P S² Pᵀ)⁻¹ (β̂ − P π_s)`;
-/// 3. `π = π_s + t Δπ` with the largest `t ∈ [0, 1]` (bisection) for which
-///    every body has positive mass, a positive definite rotational inertia
-///    and principal moments obeying the triangle inequality.
-///
-/// `t < 1` means the base parameters are matched only approximately; the
-/// relative residual `‖P π − β̂‖ / ‖β̂‖` is reported. A physically
-/// consistent projection by semidefinite programming (Wensing, Kim &
-/// Slotine 2017) would do better and is not implemented.
-fn consistent_parameters(
-    prior: &Model,
-    p: &DMatrix<f64>,
-    pi0: &DVector<f64>,
-    beta: &DVector<f64>,
-    beta_std: &DVector<f64>,
-) -> Result<Mapping, String> {
-    let n = prior.dof();
-    let w = beta_std.map(|s| {
-        if s.is_finite() && s > 0.0 {
-            1.0 / s
-        } else {
-            0.0
-        }
-    });
-    let wmax = w.amax();
-    let w = if wmax > 0.0 {
-        w / wmax
-    } else {
-        DVector::from_element(beta.len(), 1.0)
-    };
-    let u = DMatrix::from_fn(p.nrows(), n, |r, b| {
-        w[r] * (0..10)
-            .map(|k| p[(r, 10 * b + k)] * pi0[10 * b + k])
-            .sum::<f64>()
-    });
-    let wb = beta.component_mul(&w);
-    let mut alpha = (u.tr_mul(&u)).cholesky().map_or_else(
-        || DVector::from_element(n, 1.0),
-        |c| c.solve(&u.tr_mul(&wb)),
-    );
-    for a in alpha.iter_mut() {
-        if !(a.is_finite() && *a > 0.0) {
-            *a = 1.0;
-        }
-    }
-    let pis = DVector::from_fn(pi0.len(), |j, _| alpha[j / 10] * pi0[j]);
-    let floor = 1e-4 * pis.amax();
-    let s2 = pis.map(|v| (v.abs() + floor).powi(2));
-    let ps2 = DMatrix::from_fn(p.nrows(), p.ncols(), |i, j| p[(i, j)] * s2[j]);
-    let g = &ps2 * p.transpose();
-    let delta = g.cholesky().map_or_else(
-        || DVector::zeros(pi0.len()),
-        |c| ps2.transpose() * c.solve(&(beta - p * &pis)),
-    );
-    let valid = |t: f64| prior.with_inertial_parameters(&(&pis + &delta * t)).ok();
-    let (model, t) = if let Some(m) = valid(1.0) {
-        (m, 1.0)
-    } else {
-        let Some(m0) = valid(0.0) else {
-            return Err(
-                "the identified base parameters give no physically valid link inertials".to_owned(),
-            );
-        };
-        let (mut lo, mut hi, mut best) = (0.0, 1.0, m0);
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            match valid(mid) {
-                Some(m) => {
-                    lo = mid;
-                    best = m;
-                }
-                None => hi = mid,
-            }
-        }
-        (best, lo)
-    };
-    let base_residual = (p * model.inertial_parameters() - beta).norm() / beta.norm().max(1e-300);
-    Ok(Mapping {
-        model,
-        body_scale: alpha.iter().copied().collect(),
-        fraction: t,
-        base_residual,
     })
 }
 
@@ -519,96 +383,14 @@ fn concat(a: &DVector<f64>, b: &DVector<f64>) -> DVector<f64> {
     DVector::from_iterator(a.len() + b.len(), a.iter().chain(b.iter()).copied())
 }
 
-fn write_text(path: &Path, text: &str) -> Result<(), IdentError> {
+fn write_text(path: &Path, text: &str) -> Result<(), ScenarioError> {
     std::fs::write(path, text)
-        .map_err(|e| IdentError::Output(format!("{}: cannot write: {e}", path.display())))
+        .map_err(|e| ScenarioError::Output(format!("{}: cannot write: {e}", path.display())))
 }
 
-/// Bounds of the excitation from the configuration, else from the URDF
-/// limits.
-fn excitation_bounds(
-    model: &Model,
-    cfg: &IdentificationConfig,
-    joints: &[String],
-    source: &str,
-) -> Result<ExcitationBounds, IdentError> {
-    let n = joints.len();
-    let expand = |v: &Option<PerJoint>, key: &str| -> Result<Option<Vec<f64>>, IdentError> {
-        v.as_ref()
-            .map(|p| {
-                p.expand(&format!("identification.{key}"), n)
-                    .map_err(|m| input(format!("{source}: {m}")))
-            })
-            .transpose()
-    };
-    let centre = expand(&cfg.centre, "centre")?;
-    let amplitude = expand(&cfg.amplitude, "amplitude")?;
-    let max_velocity = expand(&cfg.max_velocity, "max_velocity")?;
-    let mut b = ExcitationBounds {
-        centre: DVector::zeros(n),
-        amplitude: DVector::zeros(n),
-        max_velocity: DVector::zeros(n),
-        hold: vec![false; n],
-    };
-    for (i, body) in model.bodies().iter().enumerate() {
-        let l = &body.limits;
-        let prismatic = body.kind == JointKind::Prismatic;
-        let bounded = l.lower.is_finite() && l.upper.is_finite();
-        b.centre[i] = centre.as_ref().map_or_else(
-            || {
-                if bounded {
-                    0.5 * (l.lower + l.upper)
-                } else {
-                    0.0
-                }
-            },
-            |c| c[i],
-        );
-        b.amplitude[i] = amplitude.as_ref().map_or_else(
-            || {
-                if bounded {
-                    0.8 * 0.5 * (l.upper - l.lower)
-                } else if prismatic {
-                    0.1
-                } else {
-                    1.0
-                }
-            },
-            |a| a[i],
-        );
-        b.max_velocity[i] = max_velocity.as_ref().map_or_else(
-            || {
-                if l.velocity.is_finite() && l.velocity > 0.0 {
-                    0.8 * l.velocity
-                } else if prismatic {
-                    0.2
-                } else {
-                    2.0
-                }
-            },
-            |v| v[i],
-        );
-        if bounded {
-            let lo = b.centre[i] - b.amplitude[i];
-            let hi = b.centre[i] + b.amplitude[i];
-            if lo < l.lower - 1e-12 || hi > l.upper + 1e-12 {
-                return Err(input(format!(
-                    "{source}: identification: joint {}: centre {} ± amplitude {} leaves the URDF limits [{}, {}]",
-                    joints[i], b.centre[i], b.amplitude[i], l.lower, l.upper
-                )));
-            }
-        }
-    }
-    for h in &cfg.hold {
-        let Some(i) = joints.iter().position(|j| j == h) else {
-            return Err(input(format!(
-                "{source}: identification.hold: no joint '{h}' (joints: {})",
-                joints.join(", ")
-            )));
-        };
-        b.hold[i] = true;
-    }
-    Ok(b)
+/// A run that stopped or a result that is unusable.
+fn runtime(m: String) -> ScenarioError {
+    ScenarioError::Ident(IdentError::Runtime(m))
 }
 
 struct Simulated {
@@ -622,14 +404,14 @@ impl Simulated {
         path: &Path,
         joints: &[String],
         prismatic: &[bool],
-    ) -> Result<(), IdentError> {
-        self.record.write_csv(path, joints, prismatic)
+    ) -> Result<(), ScenarioError> {
+        Ok(self.record.write_csv(path, joints, prismatic)?)
     }
 }
 
 /// Runs a scenario and records what a real controller would log: the
 /// encoder readings and the commanded torque.
-fn simulate(s: Scenario, dir: &Path, source: &str) -> Result<Simulated, IdentError> {
+fn simulate(s: Scenario, dir: &Path, source: &str) -> Result<Simulated, ScenarioError> {
     let mut built = build(s, dir, source)?;
     let n = built.joint_names.len();
     let mut rec = Record::with_capacity(n, built.loop_config.periods() + 1);
@@ -645,98 +427,54 @@ fn simulate(s: Scenario, dir: &Path, source: &str) -> Result<Simulated, IdentErr
     Ok(Simulated { record: rec, error })
 }
 
-/// Writes `identified-model.toml` (the identified robot `r`) and a copy of
-/// the URDF of the prior's robot file next to it.
+/// Writes `identified-model.toml` (the identified robot `r`, named
+/// `<name>-identified`, its stiffness divided by the scenario's
+/// `stiffness_scale` so that the file holds the robot's own values) and a
+/// copy of the URDF of the prior's robot file next to it.
 fn write_model_file(
     r: &Robot,
     prior: &Robot,
     stiffness_scale: f64,
     out: &Path,
-) -> Result<(), IdentError> {
+) -> Result<(), ScenarioError> {
     let urdf = urdf_path(&prior.source)?;
     let urdf_name = urdf
         .file_name()
         .map_or_else(|| PathBuf::from("robot.urdf"), PathBuf::from);
     std::fs::copy(&urdf, out.join(&urdf_name)).map_err(|e| {
-        IdentError::Output(format!(
+        ScenarioError::Output(format!(
             "cannot copy {} to {}: {e}",
             urdf.display(),
             out.display()
         ))
     })?;
-    let g = r.model.gravity();
-    let mut t = String::new();
-    let _ = writeln!(
-        t,
+    let mut file = r.clone();
+    file.name = format!("{}-identified", r.name);
+    for j in &mut file.joints {
+        if let Transmission::Elastic { stiffness } = &mut j.transmission {
+            *stiffness /= stiffness_scale;
+        }
+    }
+    let toml = file
+        .to_toml(&urdf_name)
+        .map_err(|e| ScenarioError::Output(e.to_string()))?;
+    let header = format!(
         "# Identified model of {} written by `flexjoint identify`: link inertials and friction are\n\
          # estimates (identified.json has their standard errors); stiffness, gear ratios, motor\n\
-         # inertias and damping are those of the prior model. Use it with `model = \"<this file>\"`.",
+         # inertias and damping are those of the prior model. Use it with `model = \"<this file>\"`.\n",
         r.name
     );
-    let _ = writeln!(t, "name = \"{}-identified\"", r.name);
-    let _ = writeln!(t, "urdf = \"{}\"", urdf_name.display());
-    let _ = writeln!(t, "gravity = [{:?}, {:?}, {:?}]", g.x, g.y, g.z);
-    for (name, j) in r.model.joint_names().zip(&r.joints) {
-        write_joint(&mut t, name, j, stiffness_scale);
-    }
-    for b in r.model.bodies() {
-        let c = b.inertia.com();
-        let ic = b.inertia.inertia_com();
-        let _ = writeln!(t, "\n[links.{}]", b.link);
-        let _ = writeln!(t, "mass = {:?}", b.inertia.mass);
-        let _ = writeln!(t, "com = [{:?}, {:?}, {:?}]", c.x, c.y, c.z);
-        let _ = writeln!(
-            t,
-            "inertia = [{:?}, {:?}, {:?}, {:?}, {:?}, {:?}]  # ixx ixy ixz iyy iyz izz about the com",
-            ic[(0, 0)],
-            ic[(0, 1)],
-            ic[(0, 2)],
-            ic[(1, 1)],
-            ic[(1, 2)],
-            ic[(2, 2)]
-        );
-    }
-    write_text(&out.join("identified-model.toml"), &t)
-}
-
-fn write_joint(t: &mut String, name: &str, j: &JointParams, stiffness_scale: f64) {
-    let _ = writeln!(t, "\n[joints.{name}]");
-    match j.transmission {
-        Transmission::Elastic { stiffness } => {
-            let _ = writeln!(t, "stiffness = {:?}", stiffness / stiffness_scale);
-        }
-        Transmission::Rigid => {
-            let _ = writeln!(t, "rigid = true");
-        }
-    }
-    let _ = writeln!(t, "gear_ratio = {:?}", j.gear_ratio);
-    let _ = writeln!(t, "motor_inertia = {:?}", j.motor_inertia);
-    let _ = writeln!(t, "motor_damping = {:?}", j.motor_damping);
-    let f = &j.friction;
-    let _ = writeln!(
-        t,
-        "friction = {{ coulomb = {:?}, stiction = {:?}, viscous = {:?}, stribeck = {:?}, smoothing_velocity = {:?} }}",
-        f.coulomb, f.stiction, f.viscous, f.stribeck, f.smoothing_velocity
-    );
+    write_text(&out.join("identified-model.toml"), &(header + &toml))
 }
 
 /// The URDF a robot file names (or the file itself when it is a URDF).
-fn urdf_path(robot_file: &Path) -> Result<PathBuf, IdentError> {
+fn urdf_path(robot_file: &Path) -> Result<PathBuf, ScenarioError> {
     let is_urdf = robot_file
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
     if is_urdf {
         return Ok(robot_file.to_path_buf());
     }
-    let text = std::fs::read_to_string(robot_file)
-        .map_err(|e| input(format!("{}: cannot read file: {e}", robot_file.display())))?;
-    let urdf = text
-        .lines()
-        .filter_map(|l| l.split('#').next())
-        .find_map(|l| {
-            let (k, v) = l.split_once('=')?;
-            (k.trim() == "urdf").then(|| v.trim().trim_matches('"').to_owned())
-        })
-        .ok_or_else(|| input(format!("{}: no urdf key", robot_file.display())))?;
-    Ok(robot_file.parent().unwrap_or(Path::new("")).join(urdf))
+    let file = RobotFile::read(robot_file).map_err(|e| input(e.to_string()))?;
+    Ok(robot_file.parent().unwrap_or(Path::new("")).join(file.urdf))
 }
