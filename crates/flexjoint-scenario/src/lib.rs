@@ -1,7 +1,8 @@
 //! Scenario files: a TOML description of a run (robot, plant, integrator,
 //! trajectory, controller, observer, sensors, actuator limits, model
 //! mismatch, metrics window), the components built from it, the run, and
-//! its outputs (trace.csv, summary.json, plots).
+//! its outputs (trace.csv, summary.json, plots); and [`identify`], the
+//! identification of a scenario's robot from simulated or measured runs.
 
 #![warn(missing_docs)]
 
@@ -9,6 +10,7 @@ mod build;
 mod check;
 mod compare;
 mod config;
+mod identify;
 mod kinds;
 mod per_joint;
 mod plots;
@@ -20,9 +22,11 @@ pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
 pub use config::{
-    ActuatorConfig, DisturbanceConfig, FitMethod, IdentificationConfig, InitialState,
-    MetricsConfig, Mismatch, PlantKind, RapierSettings, Scenario, TrajectoryConfig,
+    ActuatorConfig, DisturbanceConfig, InitialState, MetricsConfig, Mismatch, PlantKind,
+    RapierSettings, Scenario, TrajectoryConfig,
 };
+pub use flexjoint_ident::{FitMethod, IdentificationConfig};
+pub use identify::{identify, Identified};
 pub use kinds::{
     AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig, ControllerKind,
     DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation, ExactConfig, GammaConfig,
@@ -45,6 +49,9 @@ pub enum ScenarioError {
     /// An output could not be written.
     #[error("{0}")]
     Output(String),
+    /// An identification step failed (see [`identify`]).
+    #[error(transparent)]
+    Ident(#[from] flexjoint_ident::IdentError),
 }
 
 pub(crate) use flexjoint_model::describe_toml_error as toml_error_line;
