@@ -55,6 +55,20 @@ impl Default for Bounds {
 }
 
 /// Timing of a sampled-data run.
+///
+/// ```
+/// use flexjoint_sim::{Bounds, LoopConfig};
+///
+/// // 1 kHz control for 0.5 s, default divergence bounds
+/// let cfg = LoopConfig::new(1000.0, 0.5);
+/// assert_eq!(cfg.control_period, 1e-3);
+/// assert_eq!(cfg.periods(), 500);
+/// let wide = LoopConfig::from_period(2e-3, 1.0).with_bounds(Bounds {
+///     max_abs_q: 20.0,
+///     ..Bounds::default()
+/// });
+/// assert_eq!(wide.bounds.max_abs_q, 20.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopConfig {
     /// Control period `T_s`, s.
@@ -66,12 +80,47 @@ pub struct LoopConfig {
 }
 
 impl LoopConfig {
+    /// A run at `control_rate_hz` (period `T_s = 1 / control_rate_hz`) for
+    /// `duration` seconds, with the default [`Bounds`].
+    ///
+    /// The values are checked when the loop runs ([`ClosedLoop::run`]
+    /// rejects a period or duration that is not finite and positive).
+    #[must_use]
+    pub fn new(control_rate_hz: f64, duration: f64) -> Self {
+        Self::from_period(1.0 / control_rate_hz, duration)
+    }
+
+    /// A run with control period `control_period` (s) for `duration`
+    /// seconds, with the default [`Bounds`].
+    #[must_use]
+    pub fn from_period(control_period: f64, duration: f64) -> Self {
+        Self {
+            control_period,
+            duration,
+            bounds: Bounds::default(),
+        }
+    }
+
+    /// The same timing with divergence bounds `bounds`.
+    #[must_use]
+    pub fn with_bounds(self, bounds: Bounds) -> Self {
+        Self { bounds, ..self }
+    }
+
     /// Number of control periods, `round(duration / T_s)`.
     #[must_use]
     pub fn periods(&self) -> usize {
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let n = (self.duration / self.control_period).round() as usize;
         n
+    }
+}
+
+impl Default for LoopConfig {
+    /// 1 kHz control (`T_s` = 1 ms) for 1 s, with the default [`Bounds`]
+    /// (|q| ≤ 100, |q̇| ≤ 10³, |θ̇| ≤ 10⁵, |θ/N − q| ≤ 10).
+    fn default() -> Self {
+        Self::new(1000.0, 1.0)
     }
 }
 
@@ -194,12 +243,22 @@ impl ClosedLoop<'_> {
     /// sample, at `t_N = N T_s`, is recorded without a further step.
     ///
     /// A run is deterministic: the same components, seed and settings give
-    /// bit-identical samples.
+    /// bit-identical samples. The loop itself does not allocate after its
+    /// buffers are sized at the start of the run.
+    ///
+    /// Returns the number of samples recorded: `N + 1`, where
+    /// `N = round(duration / T_s)` is [`LoopConfig::periods`] (samples at
+    /// `t_0, …, t_N`); the plant is left at `t_N = t_start + N T_s`, so a
+    /// further call continues the run.
     ///
     /// # Errors
+    /// [`SimError::Config`] when the control period is not finite and
+    /// positive, the duration is not finite and non-negative, or the
+    /// actuator limits do not have one entry per joint (nothing recorded);
     /// [`SimError::Diverged`] when the state is not finite or leaves
-    /// `cfg.bounds` (naming time, joint, quantity and value), or errors of
-    /// the plant. Every sample before the failure has been recorded.
+    /// `cfg.bounds`, or the controller's torque is not finite (naming time,
+    /// joint, quantity and value); [`SimError::Component`] for errors of the
+    /// plant. Every sample before the failure has been recorded.
     pub fn run(
         &mut self,
         cfg: &LoopConfig,
@@ -212,7 +271,8 @@ impl ClosedLoop<'_> {
     /// before the sensors read the plant, `disturbance` is sampled at `t_k`
     /// and handed to [`Plant::set_disturbance`], which holds it over the
     /// period; the total motor-side disturbance the plant reports is
-    /// recorded as [`Sample::disturbance`].
+    /// recorded as [`Sample::disturbance`]. Returns the number of samples
+    /// recorded, as [`ClosedLoop::run`].
     ///
     /// # Errors
     /// As [`ClosedLoop::run`], and [`SimError::Component`] when the plant
@@ -236,6 +296,7 @@ impl ClosedLoop<'_> {
                 cfg.duration
             )));
         }
+        self.actuators.check_dof(n)?;
         let dt = cfg.control_period;
         let periods = cfg.periods();
         let mut y = Measurement::zeros(n);

@@ -6,6 +6,7 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use crate::rng::NoiseRng;
+use crate::SimError;
 
 /// One encoder's settings.
 ///
@@ -224,6 +225,100 @@ impl Actuators {
         }
     }
 
+    /// Torque limits `max_torque` (N·m per joint), no velocity limits.
+    ///
+    /// # Errors
+    /// [`SimError::Config`] when a limit is NaN or not positive (use ∞ for
+    /// none).
+    pub fn with_torque_limits(max_torque: DVector<f64>) -> Result<Self, SimError> {
+        let n = max_torque.len();
+        Self::new(max_torque, DVector::from_element(n, f64::INFINITY))
+    }
+
+    /// Motor velocity limits `max_motor_velocity` (rad/s per joint), no
+    /// torque limits.
+    ///
+    /// # Errors
+    /// As [`Actuators::with_torque_limits`].
+    pub fn with_velocity_limits(max_motor_velocity: DVector<f64>) -> Result<Self, SimError> {
+        let n = max_motor_velocity.len();
+        Self::new(DVector::from_element(n, f64::INFINITY), max_motor_velocity)
+    }
+
+    /// Torque limits `max_torque` (N·m) and motor velocity limits
+    /// `max_motor_velocity` (rad/s), one entry per joint each.
+    ///
+    /// ```
+    /// use flexjoint_sim::Actuators;
+    /// use nalgebra::dvector;
+    ///
+    /// let act = Actuators::new(dvector![2.0, 0.5], dvector![300.0, f64::INFINITY])?;
+    /// let mut tau = dvector![3.0, -0.1];
+    /// assert!(act.apply(&dvector![0.0, 0.0], &mut tau));
+    /// assert_eq!(tau, dvector![2.0, -0.1]);
+    /// # Ok::<(), flexjoint_sim::SimError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SimError::Config`] when the two lengths differ or a limit is NaN
+    /// or not positive (use ∞ for none).
+    pub fn new(
+        max_torque: DVector<f64>,
+        max_motor_velocity: DVector<f64>,
+    ) -> Result<Self, SimError> {
+        let act = Self {
+            max_torque,
+            max_motor_velocity,
+        };
+        act.validate()?;
+        Ok(act)
+    }
+
+    /// Number of joints.
+    #[must_use]
+    pub fn dof(&self) -> usize {
+        self.max_torque.len()
+    }
+
+    /// Checks that both limits have the same length and every limit is
+    /// positive (∞ = none).
+    ///
+    /// # Errors
+    /// [`SimError::Config`] naming the limit, the joint index and the value.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if self.max_torque.len() != self.max_motor_velocity.len() {
+            return Err(SimError::Config(format!(
+                "actuators: max_torque has {} entries, max_motor_velocity {}",
+                self.max_torque.len(),
+                self.max_motor_velocity.len()
+            )));
+        }
+        for (key, v) in [
+            ("max_torque", &self.max_torque),
+            ("max_motor_velocity", &self.max_motor_velocity),
+        ] {
+            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| x.is_nan() || **x <= 0.0) {
+                return Err(SimError::Config(format!(
+                    "actuators: {key}[{i}] = {x} must be positive (inf for no limit)"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// [`SimError::Config`] unless both limits have `dof` entries.
+    pub(crate) fn check_dof(&self, dof: usize) -> Result<(), SimError> {
+        if self.max_torque.len() == dof && self.max_motor_velocity.len() == dof {
+            Ok(())
+        } else {
+            Err(SimError::Config(format!(
+                "actuators: limits for {} and {} joints, the plant has {dof}",
+                self.max_torque.len(),
+                self.max_motor_velocity.len()
+            )))
+        }
+    }
+
     /// Applies the limits to `tau` in place; returns true when any limit acted.
     pub fn apply(&self, thetad: &DVector<f64>, tau: &mut DVector<f64>) -> bool {
         let mut acted = false;
@@ -332,5 +427,36 @@ mod tests {
         let mut tau = DVector::from_vec(vec![-0.5, -2.0]);
         assert!(!act.apply(&thd, &mut tau));
         assert_eq!(tau[1], -2.0);
+    }
+
+    #[test]
+    fn actuator_constructors_match_field_writes() {
+        let torque = DVector::from_vec(vec![1.0, f64::INFINITY]);
+        let velocity = DVector::from_vec(vec![f64::INFINITY, 10.0]);
+        let mut by_hand = Actuators::unlimited(2);
+        by_hand.max_torque.copy_from(&torque);
+        by_hand.max_motor_velocity.copy_from(&velocity);
+        assert_eq!(
+            Actuators::new(torque.clone(), velocity.clone()).unwrap(),
+            by_hand
+        );
+        let t = Actuators::with_torque_limits(torque.clone()).unwrap();
+        assert_eq!(t.max_torque, torque);
+        assert!(t.max_motor_velocity.iter().all(|v| v.is_infinite()));
+        let v = Actuators::with_velocity_limits(velocity.clone()).unwrap();
+        assert_eq!(v.max_motor_velocity, velocity);
+        assert!(v.max_torque.iter().all(|v| v.is_infinite()));
+        assert_eq!(v.dof(), 2);
+    }
+
+    #[test]
+    fn actuator_constructors_reject_bad_limits() {
+        let e = Actuators::with_torque_limits(DVector::from_vec(vec![1.0, -2.0])).unwrap_err();
+        assert!(e.to_string().contains("max_torque[1] = -2"), "{e}");
+        let e = Actuators::with_velocity_limits(DVector::from_vec(vec![f64::NAN])).unwrap_err();
+        assert!(e.to_string().contains("max_motor_velocity[0] = NaN"), "{e}");
+        let e = Actuators::new(DVector::from_element(2, 1.0), DVector::from_element(3, 1.0))
+            .unwrap_err();
+        assert!(e.to_string().contains("2 entries"), "{e}");
     }
 }
