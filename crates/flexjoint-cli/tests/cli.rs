@@ -1,8 +1,9 @@
 //! End-to-end tests of the `flexjoint` binary.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
+use flexjoint_testkit::cli::{scratch_dir, stdout_json, write_file as write, Cli};
 use serde_json::Value;
 
 const BIN: &str = env!("CARGO_BIN_EXE_flexjoint");
@@ -31,30 +32,11 @@ fn pendulum_urdf() -> String {
 
 /// A fresh directory for one test.
 fn dir(test: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{test}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    scratch_dir(env!("CARGO_TARGET_TMPDIR"), &format!("cli-{test}"))
 }
 
 fn run(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().unwrap()
-}
-
-fn stdout_json(out: &Output) -> Value {
-    assert!(
-        out.status.success(),
-        "exit {:?}, stderr: {}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    Cli::new(BIN).run(args)
 }
 
 fn floats(v: &Value) -> Vec<f64> {

@@ -2,54 +2,15 @@
 //! measures it, counting only the allocations of the thread that measures
 //! (the test harness's own threads may allocate at any time).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use flexjoint_core::{FlexState, Measurement, Observer};
 use flexjoint_model::Robot;
 use flexjoint_observers::{
     Ekf, EkfNoise, FiniteDifference, HighGain, HighGainGains, Luenberger, LuenbergerPoles,
 };
+use flexjoint_testkit::allocations_during as allocations;
 use nalgebra::DVector;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    static MEASURING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if MEASURING.with(Cell::get) {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCS.load(Ordering::SeqCst);
-    MEASURING.with(|m| m.set(true));
-    f();
-    MEASURING.with(|m| m.set(false));
-    ALLOCS.load(Ordering::SeqCst) - before
-}
+flexjoint_testkit::count_allocations!();
 
 /// 200 updates along a moving measurement, after a first (warm-up) one.
 fn updates(obs: &mut dyn Observer) -> usize {

@@ -3,9 +3,7 @@
 //! itself. A counting global allocator measures it; this file holds a
 //! single test so that no other test thread allocates meanwhile.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use flexjoint_control::{PdGravity, PdMode};
 use flexjoint_core::{
@@ -18,47 +16,10 @@ use flexjoint_sim::{
     Actuators, ClosedLoop, EncoderConfig, IntegratorConfig, LoopConfig, NativePlant, Sample,
     SensorConfig, Sensors, Sinusoid,
 };
+use flexjoint_testkit::allocations_during as allocations;
 use nalgebra::DVector;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    /// Only allocations of the measuring thread count (the test harness's
-    /// own threads may allocate at any time).
-    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.with(std::cell::Cell::get) {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations(f: impl FnOnce()) -> usize {
-    let before = ALLOCS.load(Ordering::SeqCst);
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCS.load(Ordering::SeqCst) - before
-}
+flexjoint_testkit::count_allocations!();
 
 #[test]
 fn hot_paths_do_not_allocate() {

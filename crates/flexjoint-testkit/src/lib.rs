@@ -1,0 +1,37 @@
+//! Test support shared by the flexjoint workspace; a dev-dependency only,
+//! never published.
+//!
+//! - [`alloc`]: a counting global allocator, to show that a hot path
+//!   (plant step, observer update, controller compute, RNEA/CRBA) performs
+//!   no heap allocation once its workspace is built;
+//! - [`cli`]: spawning the command-line binary from an integration test and
+//!   reading its output.
+//!
+//! # Counting allocations
+//! A `#[global_allocator]` must be declared in the test binary itself (a
+//! library cannot install one for its users); [`count_allocations!`] is
+//! that one line:
+//!
+//! ```ignore
+//! flexjoint_testkit::count_allocations!();
+//!
+//! #[test]
+//! fn step_does_not_allocate() {
+//!     use flexjoint_testkit::allocations_during;
+//!     // the counter counts
+//!     assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 8]))) >= 1);
+//!     let mut buffer = vec![0.0; 16];
+//!     assert_eq!(allocations_during(|| buffer.fill(1.0)), 0);
+//! }
+//! ```
+//!
+//! Only the allocations of the thread that measures count, so the test
+//! harness's own threads cannot disturb a measurement; keeping one `#[test]`
+//! per binary is still the safest.
+
+#![warn(missing_docs)]
+
+pub mod alloc;
+pub mod cli;
+
+pub use alloc::{allocations_during, CountingAllocator};
