@@ -15,6 +15,14 @@
 //! and return [`flexjoint_core::Error`]; `compute` does not allocate.
 //! Equations, stability conditions, gain rules and measured results:
 //! docs/controllers.md.
+//!
+//! # Place in the crate graph
+//! Above `flexjoint-core` and `flexjoint-model`, beside
+//! `flexjoint-observers`; the library never depends on a plant (its tests
+//! use `flexjoint-sim`). A controller reads a [`flexjoint_core::ControlInput`]
+//! (time, period, reference, estimate, measurement) and writes the motor
+//! torque, so it runs in `flexjoint-sim`'s `ClosedLoop` or in any other
+//! loop, simulated or real.
 
 #![warn(missing_docs)]
 

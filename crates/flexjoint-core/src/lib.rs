@@ -25,6 +25,24 @@
 //! Every trait method on a hot path (`step`, `update`, `compute`, `sample`)
 //! writes into caller-provided buffers so that implementations can run
 //! without heap allocation once constructed.
+//!
+//! # Place in the crate graph
+//! The bottom: it depends only on nalgebra, serde and thiserror, and every
+//! other flexjoint crate depends on it. `flexjoint-model` adds the
+//! rigid-body dynamics, `flexjoint-sim` the plants and the loop,
+//! `flexjoint-observers` and `flexjoint-control` the estimators and laws,
+//! each implementing the traits defined here.
+//!
+//! # Example
+//! The spring law of a joint (link side `q`, motor side `θ`):
+//! ```
+//! use flexjoint_core::{JointParams, Stribeck};
+//!
+//! let joint = JointParams::elastic(160.0, 360.0, 1.42e-5, 3.72e-5, Stribeck::none());
+//! // K (θ/N − q) with θ = N (q + 0.01): 0.01 rad of deflection
+//! let tau = joint.spring_torque(0.2, 360.0 * (0.2 + 0.01)).unwrap_or(0.0);
+//! assert!((tau - 1.6).abs() < 1e-9);
+//! ```
 
 #![warn(missing_docs)]
 

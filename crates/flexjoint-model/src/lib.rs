@@ -18,7 +18,27 @@
 //! | [`regressor_products`] | `Y π` and `Yᵀ r` in `O(n)`, without forming `Y` (adaptive laws) |
 //! | [`kinetic_energy`], [`potential_energy`] | `T`, `U` with `G = ∂U/∂q` |
 //!
-//! [`Robot`] reads a robot file (URDF + flexible-joint data per joint).
+//! [`Robot`] reads a robot file (URDF + flexible-joint data per joint): the
+//! [`Model`] plus one [`flexjoint_core::JointParams`] per joint, which is
+//! what plants, observers and controllers are built from.
+//!
+//! # Place in the crate graph
+//! Above `flexjoint-core` (for the joint parameters) and below everything
+//! that needs the link-side dynamics: `flexjoint-sim`, `flexjoint-observers`,
+//! `flexjoint-control`, `flexjoint-rapier`, the identification and the
+//! scenario layer. It reads URDF with urdf-rs and robot files with toml.
+//!
+//! # Example
+//! ```no_run
+//! use flexjoint_model::{gravity, Data, Robot};
+//! use nalgebra::DVector;
+//!
+//! let robot = Robot::from_file("robots/rcmm/rcmm.toml")?;
+//! let mut data = Data::new(&robot.model); // sized once; the algorithms reuse it
+//! let g = gravity(&robot.model, &mut data, &DVector::zeros(robot.model.dof()))?;
+//! println!("G(0) = {g}");
+//! # Ok::<(), flexjoint_model::ModelError>(())
+//! ```
 
 #![warn(missing_docs)]
 

@@ -16,6 +16,27 @@
 //! never fail and, except for the EKF, never allocate. [`StateObserver`]
 //! exposes an observer's internal state, and [`error_map`] its linearised
 //! error dynamics over one period.
+//!
+//! # Place in the crate graph
+//! Above `flexjoint-core` and `flexjoint-model`, beside `flexjoint-control`
+//! (neither depends on the other, nor on a plant): an observer is built from
+//! the observer's view of the robot (a model and its joint parameters) and
+//! fed measurements and torques by whoever runs the loop, usually
+//! `flexjoint-sim`'s `ClosedLoop`.
+//!
+//! # Example
+//! ```
+//! use flexjoint_core::{Measurement, Observer};
+//! use flexjoint_observers::FiniteDifference;
+//! use nalgebra::DVector;
+//!
+//! let mut obs = FiniteDifference::new(1);
+//! let mut y = Measurement::zeros(1);
+//! obs.reset(&y);
+//! y.q[0] = 0.002; // the link moved 2 mrad in one 1 ms period
+//! obs.update(&y, &DVector::zeros(1), 1e-3);
+//! assert!((obs.estimate().qd[0] - 2.0).abs() < 1e-9);
+//! ```
 
 #![warn(missing_docs)]
 

@@ -8,6 +8,17 @@
 //! [`RapierPlant`] takes and returns nalgebra values like every other
 //! flexjoint component.
 //!
+//! Main types: [`RapierPlant`] (a [`flexjoint_core::Plant`]),
+//! [`RapierConfig`] (its internal step), [`EnvironmentConfig`] with
+//! [`PortConfig`] and [`TissueConfig`] (the contact partners),
+//! [`LinkCollider`]s read from the URDF's collision geometry, and
+//! [`ContactReading`]s reported each step.
+//!
+//! # Place in the crate graph
+//! Above `flexjoint-core` and `flexjoint-model`; the only crate that pulls
+//! in rapier3d. The scenario layer uses it for `plant.kind = "rapier"`; the
+//! facade crate `flexjoint` includes it with its `rapier` feature.
+//!
 //! # Example
 //! ```no_run
 //! use flexjoint_core::Plant;
