@@ -10,13 +10,21 @@
 //! | [`TorqueProfile`] | open-loop motor torque `τ(t)`, for excitation and observer experiments | |
 //!
 //! Every controller is built from the controller's view of the robot (a
-//! [`flexjoint_model::Model`] and one [`flexjoint_core::JointParams`] per
-//! joint), gains as `DVector`/`DMatrix` and options; constructors validate
+//! [`flexjoint_model::Robot`]: the rigid-body model and one
+//! [`flexjoint_core::JointParams`] per joint), gains as `DVector`/`DMatrix` and options; constructors validate
 //! and return [`flexjoint_core::Error`]; `compute` does not allocate.
 //! Equations, stability conditions, gain rules and measured results:
-//! docs/controllers.md. The adaptive law and the composite control state
-//! their documented design conditions as findings through
-//! [`flexjoint_analysis::DesignConditions`].
+//! docs/controllers.md. The adaptive law, the composite control and the PD
+//! state their documented design conditions as findings
+//! ([`flexjoint_analysis::DesignConditions`], [`PdGravity::tomei_condition`]).
+//!
+//! # Place in the crate graph
+//! Above `flexjoint-core`, `flexjoint-analysis` and `flexjoint-model`, beside
+//! `flexjoint-observers`; the library never depends on a plant (its tests
+//! use `flexjoint-sim`). A controller reads a [`flexjoint_core::ControlInput`]
+//! (time, period, reference, estimate, measurement) and writes the motor
+//! torque, so it runs in `flexjoint-sim`'s `ClosedLoop` or in any other
+//! loop, simulated or real.
 
 #![warn(missing_docs)]
 
