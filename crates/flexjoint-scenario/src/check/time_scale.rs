@@ -136,8 +136,7 @@ mod tests {
         let robot = super::super::rcmm();
         let n = 3;
         let mut pd = PdGravity::new(
-            robot.model.clone(),
-            robot.joints.clone(),
+            &robot,
             DVector::from_row_slice(&[1e-5, 1e-5, 5e-3]),
             DVector::from_row_slice(&[1e-5, 1e-5, 7.5e-5]),
             flexjoint_control::PdMode::SetPoint,
