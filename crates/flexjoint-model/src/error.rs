@@ -45,16 +45,101 @@ pub enum ModelError {
     },
 }
 
+/// An invalid value of a setting: the key, the value when it is shown, and
+/// what is wrong. Displays as one line, `<key> = <value>: <message>` or
+/// `<key>: <message>` without a value.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("{key}{}: {message}", shown_value(value.as_deref()))]
+pub struct ValueError {
+    /// The full key, e.g. `environment.port.inner_radius`.
+    pub key: String,
+    /// The rejected value as written in messages, when the message shows it.
+    pub value: Option<String>,
+    /// What is wrong, e.g. `must be positive (m)`.
+    pub message: String,
+}
+
+impl ValueError {
+    /// An error about `key` without its value in the message.
+    #[must_use]
+    pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            key: key.into(),
+            value: None,
+            message: message.into(),
+        }
+    }
+
+    /// An error about `key = value`.
+    #[must_use]
+    pub fn with_value(
+        key: impl Into<String>,
+        value: impl std::fmt::Display,
+        message: impl Into<String>,
+    ) -> Self {
+        Self {
+            key: key.into(),
+            value: Some(value.to_string()),
+            message: message.into(),
+        }
+    }
+}
+
+/// ` = <value>` for a value shown in a message, else nothing.
+fn shown_value(value: Option<&str>) -> String {
+    value.map(|v| format!(" = {v}")).unwrap_or_default()
+}
+
+/// Why a mass and an inertia about the centre of mass are not physically
+/// valid ([`check_inertia`](crate::check_inertia)).
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+#[non_exhaustive]
+pub enum InertiaError {
+    /// The mass is missing, not finite or not positive.
+    #[error("missing or non-positive mass {mass} kg")]
+    Mass {
+        /// The mass, kg.
+        mass: f64,
+    },
+    /// An entry of the inertia is NaN or infinite.
+    #[error("inertia has a non-finite entry")]
+    NonFinite,
+    /// The inertia is not symmetric.
+    #[error("inertia is not symmetric (asymmetry {asymmetry:e})")]
+    Asymmetric {
+        /// Largest absolute difference between the matrix and its transpose.
+        asymmetry: f64,
+    },
+    /// A principal moment is zero or negative.
+    #[error(
+        "inertia is not positive definite (principal moments {:e}, {:e}, {:e} kg·m²)",
+        moments[0], moments[1], moments[2]
+    )]
+    NotPositiveDefinite {
+        /// Principal moments in ascending order, kg·m².
+        moments: [f64; 3],
+    },
+    /// The principal moments violate `I1 + I2 ≥ I3`.
+    #[error(
+        "principal moments {:e}, {:e}, {:e} kg·m² violate the triangle inequality I1 + I2 >= I3",
+        moments[0], moments[1], moments[2]
+    )]
+    TriangleInequality {
+        /// Principal moments in ascending order, kg·m².
+        moments: [f64; 3],
+    },
+}
+
 impl ModelError {
     pub(crate) fn invalid(
         path: &str,
         element: impl Into<String>,
-        message: impl Into<String>,
+        message: impl std::fmt::Display,
     ) -> Self {
         Self::Invalid {
             path: path.to_owned(),
             element: element.into(),
-            message: message.into(),
+            message: message.to_string(),
         }
     }
 }
@@ -69,5 +154,22 @@ pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Resu
             expected,
             got,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_value_error_shows_the_value_only_when_given() {
+        let e = ValueError::with_value("environment.port.wall", -1.0, "must be positive (m)");
+        assert_eq!(e.value.as_deref(), Some("-1"));
+        assert_eq!(
+            e.to_string(),
+            "environment.port.wall = -1: must be positive (m)"
+        );
+        let e = ValueError::new("controller.gamma", "expected 3 values");
+        assert_eq!(e.to_string(), "controller.gamma: expected 3 values");
     }
 }

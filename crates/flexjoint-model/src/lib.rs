@@ -61,7 +61,7 @@ pub use base::{base_regressor, parameter_names, BaseParameters, SplitMix64, PARA
 pub use coriolis::coriolis_matrix;
 pub use crba::{crba, mass_matrix_and_bias};
 pub use data::Data;
-pub use error::ModelError;
+pub use error::{InertiaError, ModelError, ValueError};
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
 pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
 pub use per_joint::PerJoint;

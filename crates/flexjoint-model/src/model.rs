@@ -4,7 +4,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::spatial::RigidInertia;
-use crate::ModelError;
+use crate::{InertiaError, ModelError};
 
 /// Standard gravity used when a robot file does not set one, m/s², along −z
 /// of the URDF root frame.
@@ -405,33 +405,27 @@ impl Model {
 /// triangle inequality `I1 + I2 ≥ I3` (with a relative tolerance of 1e-9).
 ///
 /// # Errors
-/// A message naming the offending value.
-pub fn check_inertia(mass: f64, i_c: &Matrix3<f64>) -> Result<(), String> {
+/// The [`InertiaError`] naming the offending value.
+pub fn check_inertia(mass: f64, i_c: &Matrix3<f64>) -> Result<(), InertiaError> {
     if !(mass.is_finite() && mass > 0.0) {
-        return Err(format!("missing or non-positive mass {mass} kg"));
+        return Err(InertiaError::Mass { mass });
     }
     if i_c.iter().any(|x| !x.is_finite()) {
-        return Err("inertia has a non-finite entry".to_owned());
+        return Err(InertiaError::NonFinite);
     }
-    let asym = (i_c - i_c.transpose()).amax();
+    let asymmetry = (i_c - i_c.transpose()).amax();
     let scale = i_c.amax().max(f64::MIN_POSITIVE);
-    if asym > 1e-12 * scale {
-        return Err(format!("inertia is not symmetric (asymmetry {asym:e})"));
+    if asymmetry > 1e-12 * scale {
+        return Err(InertiaError::Asymmetric { asymmetry });
     }
     let eig = SymmetricEigen::new(*i_c).eigenvalues;
-    let mut e = [eig[0], eig[1], eig[2]];
-    e.sort_by(f64::total_cmp);
-    if e[0] <= 0.0 {
-        return Err(format!(
-            "inertia is not positive definite (principal moments {:e}, {:e}, {:e} kg·m²)",
-            e[0], e[1], e[2]
-        ));
+    let mut moments = [eig[0], eig[1], eig[2]];
+    moments.sort_by(f64::total_cmp);
+    if moments[0] <= 0.0 {
+        return Err(InertiaError::NotPositiveDefinite { moments });
     }
-    if e[0] + e[1] < e[2] * (1.0 - 1e-9) {
-        return Err(format!(
-            "principal moments {:e}, {:e}, {:e} kg·m² violate the triangle inequality I1 + I2 >= I3",
-            e[0], e[1], e[2]
-        ));
+    if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9) {
+        return Err(InertiaError::TriangleInequality { moments });
     }
     Ok(())
 }
@@ -443,17 +437,35 @@ mod tests {
     #[test]
     fn inertia_checks() {
         let ok = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 1.5));
+        let msg = |e: InertiaError| e.to_string();
         assert!(check_inertia(1.0, &ok).is_ok());
-        assert!(check_inertia(0.0, &ok).unwrap_err().contains("mass"));
+        assert_eq!(
+            check_inertia(0.0, &ok),
+            Err(InertiaError::Mass { mass: 0.0 })
+        );
+        assert!(msg(check_inertia(0.0, &ok).unwrap_err()).contains("mass"));
         assert!(check_inertia(-1.0, &ok).is_err());
         let tri = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 2.5));
-        assert!(check_inertia(1.0, &tri).unwrap_err().contains("triangle"));
+        let e = check_inertia(1.0, &tri).unwrap_err();
+        assert!(
+            matches!(e, InertiaError::TriangleInequality { moments } if moments == [1.0, 1.0, 2.5]),
+            "{e:?}"
+        );
+        assert!(msg(e).contains("triangle"));
         let neg = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
-        assert!(check_inertia(1.0, &neg)
-            .unwrap_err()
-            .contains("positive definite"));
+        let e = check_inertia(1.0, &neg).unwrap_err();
+        assert!(
+            matches!(e, InertiaError::NotPositiveDefinite { moments } if moments[0] == -1.0),
+            "{e:?}"
+        );
+        assert!(msg(e).contains("positive definite"));
         let mut asym = ok;
         asym[(0, 1)] = 0.1;
-        assert!(check_inertia(1.0, &asym).unwrap_err().contains("symmetric"));
+        let e = check_inertia(1.0, &asym).unwrap_err();
+        assert!(matches!(e, InertiaError::Asymmetric { .. }), "{e:?}");
+        assert!(msg(e).contains("symmetric"));
+        let mut nan = ok;
+        nan[(2, 2)] = f64::NAN;
+        assert_eq!(check_inertia(1.0, &nan), Err(InertiaError::NonFinite));
     }
 }

@@ -3,6 +3,8 @@
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 
+use crate::ValueError;
+
 /// One number for every joint, or one per joint.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PerJoint {
@@ -22,15 +24,19 @@ impl PerJoint {
     /// Expands to `dof` values.
     ///
     /// # Errors
-    /// A message `"<key>: expected <dof> values, got <n>"` for a list of the
-    /// wrong length.
-    pub fn expand(&self, key: &str, dof: usize) -> Result<Vec<f64>, String> {
+    /// A [`ValueError`] about `key`,
+    /// `"<key>: expected <dof> values (one per joint) or a single number, got <n>"`,
+    /// for a list of the wrong length.
+    pub fn expand(&self, key: &str, dof: usize) -> Result<Vec<f64>, ValueError> {
         match self {
             PerJoint::All(v) => Ok(vec![*v; dof]),
             PerJoint::Each(v) if v.len() == dof => Ok(v.clone()),
-            PerJoint::Each(v) => Err(format!(
-                "{key}: expected {dof} values (one per joint) or a single number, got {}",
-                v.len()
+            PerJoint::Each(v) => Err(ValueError::new(
+                key,
+                format!(
+                    "expected {dof} values (one per joint) or a single number, got {}",
+                    v.len()
+                ),
             )),
         }
     }
@@ -100,5 +106,28 @@ impl<'de> Deserialize<'de> for Number {
             }
         }
         d.deserialize_any(V)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_list_of_the_wrong_length_names_the_key() {
+        assert_eq!(PerJoint::All(2.0).expand("k", 3), Ok(vec![2.0; 3]));
+        assert_eq!(
+            PerJoint::Each(vec![1.0, 2.0]).expand("k", 2),
+            Ok(vec![1.0, 2.0])
+        );
+        let e = PerJoint::Each(vec![1.0, 2.0])
+            .expand("controller.kp", 3)
+            .unwrap_err();
+        assert_eq!(e.key, "controller.kp");
+        assert_eq!(e.value, None);
+        assert_eq!(
+            e.to_string(),
+            "controller.kp: expected 3 values (one per joint) or a single number, got 2"
+        );
     }
 }

@@ -2,6 +2,7 @@
 //! surface, both fixed, both in contact with the instrument through a
 //! compliant (penalty) law.
 
+use flexjoint_model::ValueError;
 use rapier3d_f64::parry;
 use serde::{Deserialize, Serialize};
 
@@ -98,20 +99,25 @@ fn default_depth() -> f64 {
 
 /// Checks one value; the error names the key (under `environment.`) and
 /// the value.
-fn check(key: &str, v: f64, ok: bool, what: &str) -> Result<(), String> {
+fn check(key: &str, v: f64, ok: bool, what: &str) -> Result<(), ValueError> {
     if ok && v.is_finite() {
         Ok(())
     } else {
-        Err(format!("environment.{key} = {v}: {what}"))
+        Err(ValueError::with_value(
+            format!("environment.{key}"),
+            v,
+            what,
+        ))
     }
 }
 
-fn check_vec(key: &str, v: &[f64; 3], nonzero: bool) -> Result<(), String> {
+fn check_vec(key: &str, v: &[f64; 3], nonzero: bool) -> Result<(), ValueError> {
+    let bad = |what| ValueError::with_value(format!("environment.{key}"), format!("{v:?}"), what);
     if v.iter().any(|x| !x.is_finite()) {
-        return Err(format!("environment.{key} = {v:?}: must be finite"));
+        return Err(bad("must be finite"));
     }
     if nonzero && v.iter().map(|x| x * x).sum::<f64>() < 1e-24 {
-        return Err(format!("environment.{key} = {v:?}: must not be zero"));
+        return Err(bad("must not be zero"));
     }
     Ok(())
 }
@@ -120,9 +126,9 @@ impl EnvironmentConfig {
     /// Checks every value; the message names the key and value.
     ///
     /// # Errors
-    /// A one-line message such as
-    /// `environment.port.inner_radius = -0.001: must be positive`.
-    pub fn validate(&self) -> Result<(), String> {
+    /// A [`ValueError`] naming the key and value, displayed as one line
+    /// such as `environment.port.inner_radius = -0.001: must be positive (m)`.
+    pub fn validate(&self) -> Result<(), ValueError> {
         if let Some(p) = &self.port {
             check_vec("port.position", &p.position, false)?;
             check_vec("port.axis", &p.axis, true)?;
@@ -386,5 +392,47 @@ impl Default for ContactReading {
             port_clearance: f64::INFINITY,
             port_force: 0.0,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_invalid_value_names_its_key_and_value() {
+        let env = EnvironmentConfig {
+            port: None,
+            tissue: Some(TissueConfig {
+                surface: [0.0, 0.0, 0.0],
+                normal: [0.0, 0.0, 0.0],
+                half_width: 0.05,
+                depth: 0.05,
+                stiffness: 1e3,
+                damping: 1.0,
+            }),
+        };
+        let e = env.validate().unwrap_err();
+        assert_eq!(e.key, "environment.tissue.normal");
+        assert_eq!(e.value.as_deref(), Some("[0.0, 0.0, 0.0]"));
+        assert_eq!(e.message, "must not be zero");
+        assert_eq!(
+            e.to_string(),
+            "environment.tissue.normal = [0.0, 0.0, 0.0]: must not be zero"
+        );
+        let mut env = env;
+        if let Some(t) = env.tissue.as_mut() {
+            t.normal = [0.0, 0.0, 1.0];
+            t.stiffness = -1.0;
+        }
+        let e = env.validate().unwrap_err();
+        assert_eq!(
+            (e.key.as_str(), e.value.as_deref()),
+            ("environment.tissue.stiffness", Some("-1"))
+        );
+        assert_eq!(
+            e.to_string(),
+            "environment.tissue.stiffness = -1: must be positive (N/m)"
+        );
     }
 }

@@ -58,4 +58,7 @@ pub enum RapierError {
     /// Invalid input: robot, collision geometry, environment or settings.
     #[error("{0}")]
     Config(String),
+    /// An invalid value of the environment or the settings, with its key.
+    #[error(transparent)]
+    Invalid(#[from] flexjoint_model::ValueError),
 }

@@ -4,7 +4,7 @@ use std::cell::Cell;
 use std::rc::Rc;
 
 use flexjoint_core::{Error, FlexState, JointParams, Plant};
-use flexjoint_model::{JointKind, Robot};
+use flexjoint_model::{JointKind, Robot, ValueError};
 use nalgebra::{DVector, Vector3};
 use rapier3d_f64::math::{Pose, Vector};
 use rapier3d_f64::parry;
@@ -175,12 +175,14 @@ impl RapierPlant {
         config: RapierConfig,
     ) -> Result<Self, RapierError> {
         if !(config.dt.is_finite() && config.dt > 0.0) {
-            return Err(RapierError::Config(format!(
-                "rapier.dt = {}: must be a positive number of seconds",
-                config.dt
-            )));
+            return Err(ValueError::with_value(
+                "rapier.dt",
+                config.dt,
+                "must be a positive number of seconds",
+            )
+            .into());
         }
-        environment.validate().map_err(RapierError::Config)?;
+        environment.validate()?;
         let model = &robot.model;
         let n = model.dof();
         if robot.joints.len() != n {
