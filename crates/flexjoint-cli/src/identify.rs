@@ -4,8 +4,6 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use flexjoint_ident::IdentError;
-use flexjoint_scenario::ScenarioError;
 
 use crate::error::CliError;
 
@@ -37,14 +35,14 @@ pub fn run(a: &IdentifyArgs) -> Result<String, CliError> {
             eprintln!("{s} ...");
         }
     };
-    let id = flexjoint_scenario::identify(&a.scenario, &a.set, &a.out, &mut stages).map_err(
-        |e| match e {
-            ScenarioError::Input(m) | ScenarioError::Ident(IdentError::Input(m)) => {
-                CliError::Input(m)
+    let id =
+        flexjoint_scenario::identify(&a.scenario, &a.set, &a.out, &mut stages).map_err(|e| {
+            if e.is_input() {
+                CliError::Input(e.to_string())
+            } else {
+                CliError::Runtime(e.to_string())
             }
-            other => CliError::Runtime(other.to_string()),
-        },
-    )?;
+        })?;
     let r = &id.report;
     let mut out = String::new();
     out.push_str(&format!(

@@ -3,16 +3,12 @@
 
 use std::path::PathBuf;
 
-use flexjoint_model::{JointKind, Model, PerJoint};
+use flexjoint_model::{JointKind, Model, PerJoint, ValueError};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use crate::excitation::ExcitationBounds;
 use crate::IdentError;
-
-fn input(m: impl Into<String>) -> IdentError {
-    IdentError::Input(m.into())
-}
 
 /// How `flexjoint identify` excites the robot, treats the data and fits
 /// the parameters (defaults in brackets). The excitation is a finite
@@ -149,19 +145,26 @@ impl IdentificationConfig {
     /// Checks ranges the schema cannot express.
     ///
     /// # Errors
-    /// A message naming the key and value.
-    pub fn validate(&self) -> Result<(), String> {
+    /// A [`ValueError`] naming the key (`identification.<name>`) and value.
+    pub fn validate(&self) -> Result<(), ValueError> {
+        let bad = |k: &str, v: &dyn std::fmt::Display, what: &str| {
+            Err(ValueError::with_value(
+                format!("identification.{k}"),
+                v,
+                what,
+            ))
+        };
         let pos = |k: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("identification.{k} = {v}: must be positive"))
+                bad(k, &v, "must be positive")
             }
         };
         pos("base_frequency_hz", self.base_frequency_hz)?;
         if let Some(v) = self.skip_s {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("identification.skip_s = {v}: must be >= 0"));
+                return bad("skip_s", &v, "must be >= 0");
             }
         }
         pos("cutoff_hz", self.cutoff_hz)?;
@@ -172,14 +175,15 @@ impl IdentificationConfig {
             ("design_iterations", self.design_iterations),
         ] {
             if v == 0 {
-                return Err(format!("identification.{k} = 0: must be at least 1"));
+                return bad(k, &0, "must be at least 1");
             }
         }
         if self.periods < 2 && self.data.is_none() {
-            return Err(format!(
-                "identification.periods = {}: must be at least 2 (the first is discarded)",
-                self.periods
-            ));
+            return bad(
+                "periods",
+                &self.periods,
+                "must be at least 2 (the first is discarded)",
+            );
         }
         Ok(())
     }
@@ -192,8 +196,9 @@ impl IdentificationConfig {
     /// in errors.
     ///
     /// # Errors
-    /// [`IdentError::Input`] for a per-joint list of the wrong length, a
-    /// range that leaves the URDF limits or an unknown held joint.
+    /// [`IdentError::Invalid`] naming `source` for a per-joint list of the
+    /// wrong length, a range that leaves the URDF limits or an unknown held
+    /// joint.
     pub fn excitation_bounds(
         &self,
         model: &Model,
@@ -202,11 +207,14 @@ impl IdentificationConfig {
     ) -> Result<ExcitationBounds, IdentError> {
         let cfg = self;
         let n = joints.len();
+        let invalid = |key: &str, message: String| {
+            IdentError::value(Some(source), ValueError::new(key, message))
+        };
         let expand = |v: &Option<PerJoint>, key: &str| -> Result<Option<Vec<f64>>, IdentError> {
             v.as_ref()
                 .map(|p| {
                     p.expand(&format!("identification.{key}"), n)
-                        .map_err(|m| input(format!("{source}: {m}")))
+                        .map_err(|e| IdentError::value(Some(source), e))
                 })
                 .transpose()
         };
@@ -261,22 +269,57 @@ impl IdentificationConfig {
                 let lo = b.centre[i] - b.amplitude[i];
                 let hi = b.centre[i] + b.amplitude[i];
                 if lo < l.lower - 1e-12 || hi > l.upper + 1e-12 {
-                    return Err(input(format!(
-                    "{source}: identification: joint {}: centre {} ± amplitude {} leaves the URDF limits [{}, {}]",
-                    joints[i], b.centre[i], b.amplitude[i], l.lower, l.upper
-                )));
+                    return Err(invalid(
+                        "identification",
+                        format!(
+                            "joint {}: centre {} ± amplitude {} leaves the URDF limits [{}, {}]",
+                            joints[i], b.centre[i], b.amplitude[i], l.lower, l.upper
+                        ),
+                    ));
                 }
             }
         }
         for h in &cfg.hold {
             let Some(i) = joints.iter().position(|j| j == h) else {
-                return Err(input(format!(
-                    "{source}: identification.hold: no joint '{h}' (joints: {})",
-                    joints.join(", ")
-                )));
+                return Err(invalid(
+                    "identification.hold",
+                    format!("no joint '{h}' (joints: {})", joints.join(", ")),
+                ));
             };
             b.hold[i] = true;
         }
         Ok(b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validate_names_the_key_and_the_value() {
+        assert!(IdentificationConfig::default().validate().is_ok());
+        let e = IdentificationConfig {
+            cutoff_hz: -2.0,
+            ..IdentificationConfig::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.key, "identification.cutoff_hz");
+        assert_eq!(e.value.as_deref(), Some("-2"));
+        assert_eq!(
+            e.to_string(),
+            "identification.cutoff_hz = -2: must be positive"
+        );
+        let e = IdentificationConfig {
+            periods: 1,
+            ..IdentificationConfig::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "identification.periods = 1: must be at least 2 (the first is discarded)"
+        );
     }
 }

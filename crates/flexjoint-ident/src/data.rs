@@ -5,6 +5,7 @@ use std::io::Write;
 use std::path::Path;
 
 use flexjoint_core::JointParams;
+use flexjoint_model::ValueError;
 use nalgebra::DVector;
 
 use crate::filter::{derivative, second_derivative, Butterworth2};
@@ -55,24 +56,33 @@ impl Record {
     /// (a header of `name.joint [unit]` cells; other columns are ignored).
     ///
     /// # Errors
-    /// [`IdentError::Input`] naming the file and the missing column, or the
-    /// line and column of a value that is not a number, or irregular
-    /// sampling.
+    /// [`IdentError::Io`] for an unreadable file,
+    /// [`IdentError::EmptyFile`], [`IdentError::MissingColumn`],
+    /// [`IdentError::NotANumber`] (with the line and column of a value that
+    /// is not a number) or [`IdentError::Sampling`] for irregular sampling,
+    /// each naming the file.
     pub fn read_csv(path: &Path, joints: &[String]) -> Result<Self, IdentError> {
-        let shown = path.display();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| IdentError::Input(format!("{shown}: cannot read file: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|source| IdentError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let mut lines = text.lines();
         let header: Vec<String> = lines
             .next()
-            .ok_or_else(|| IdentError::Input(format!("{shown}: empty file")))?
+            .ok_or_else(|| IdentError::EmptyFile {
+                path: path.to_path_buf(),
+            })?
             .split(',')
             .map(|h| h.split(" [").next().unwrap_or("").trim().to_owned())
             .collect();
         let find = |name: &str| {
-            header.iter().position(|h| h == name).ok_or_else(|| {
-                IdentError::Input(format!("{shown}: no column '{name}' in the header"))
-            })
+            header
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| IdentError::MissingColumn {
+                    path: path.to_path_buf(),
+                    column: name.to_owned(),
+                })
         };
         let ti = find("t")?;
         let idx = |q: &str| -> Result<Vec<usize>, IdentError> {
@@ -90,12 +100,11 @@ impl Record {
                 cell.parse::<f64>()
                     .ok()
                     .filter(|v| v.is_finite())
-                    .ok_or_else(|| {
-                        IdentError::Input(format!(
-                            "{shown}: line {}, column '{}': '{cell}' is not a finite number",
-                            ln + 2,
-                            header[c]
-                        ))
+                    .ok_or_else(|| IdentError::NotANumber {
+                        path: path.to_path_buf(),
+                        line: ln + 2,
+                        column: header[c].clone(),
+                        cell: cell.to_owned(),
                     })
             };
             rec.t.push(get(ti)?);
@@ -105,8 +114,10 @@ impl Record {
                 rec.tau[j].push(get(tai[j])?);
             }
         }
-        rec.sample_period()
-            .map_err(|m| IdentError::Input(format!("{shown}: {m}")))?;
+        rec.sample_period().map_err(|source| IdentError::Sampling {
+            path: Some(path.to_path_buf()),
+            source,
+        })?;
         Ok(rec)
     }
 
@@ -121,7 +132,10 @@ impl Record {
         joints: &[String],
         prismatic: &[bool],
     ) -> Result<(), IdentError> {
-        let fail = |e: std::io::Error| IdentError::Output(format!("{}: {e}", path.display()));
+        let fail = |source| IdentError::Output {
+            path: path.to_path_buf(),
+            source,
+        };
         let mut w = std::io::BufWriter::new(std::fs::File::create(path).map_err(fail)?);
         let mut header = String::from("t [s]");
         for (name, rev, pri) in [
@@ -150,27 +164,55 @@ impl Record {
     /// The sample period, checked to be uniform within 0.1 %.
     ///
     /// # Errors
-    /// A message for fewer than 3 samples or irregular sampling.
-    pub fn sample_period(&self) -> Result<f64, String> {
+    /// A [`SamplingError`] for fewer than 3 samples, time that does not
+    /// increase or irregular sampling.
+    pub fn sample_period(&self) -> Result<f64, SamplingError> {
         let n = self.len();
         if n < 3 {
-            return Err(format!("{n} samples: at least 3 are needed"));
+            return Err(SamplingError::TooFew { samples: n });
         }
         let h = (self.t[n - 1] - self.t[0]) / (n - 1) as f64;
         if h.is_nan() || h <= 0.0 {
-            return Err("time does not increase".to_owned());
+            return Err(SamplingError::NotIncreasing);
         }
         for k in 1..n {
             let d = self.t[k] - self.t[k - 1];
             if (d - h).abs() > 1e-3 * h {
-                return Err(format!(
-                    "irregular sampling at t = {} s: step {d} s, mean step {h} s",
-                    self.t[k]
-                ));
+                return Err(SamplingError::Irregular {
+                    t: self.t[k],
+                    step: d,
+                    mean_step: h,
+                });
             }
         }
         Ok(h)
     }
+}
+
+/// Why the sample times of a [`Record`] are unusable
+/// ([`Record::sample_period`]).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SamplingError {
+    /// Fewer than 3 samples.
+    #[error("{samples} samples: at least 3 are needed")]
+    TooFew {
+        /// Number of samples.
+        samples: usize,
+    },
+    /// The last sample is not later than the first.
+    #[error("time does not increase")]
+    NotIncreasing,
+    /// A step differs from the mean step by more than 0.1 %.
+    #[error("irregular sampling at t = {t} s: step {step} s, mean step {mean_step} s")]
+    Irregular {
+        /// Time of the sample that ends the step, s.
+        t: f64,
+        /// The step, s.
+        step: f64,
+        /// The mean step over the record, s.
+        mean_step: f64,
+    },
 }
 
 /// How measured data become regression samples.
@@ -214,23 +256,30 @@ pub struct Processed {
 /// kept; of the rest every `decimation`-th is.
 ///
 /// # Errors
-/// [`IdentError::Input`] for a cut-off at or above the Nyquist frequency of
-/// the decimated rate, or too short a record.
+/// [`IdentError::Invalid`] for a cut-off at or above the Nyquist frequency
+/// of the decimated rate, [`IdentError::Sampling`] or
+/// [`IdentError::NoSamplesLeft`] for too short a record.
 pub fn process(
     rec: &Record,
     joints: &[JointParams],
     p: &Processing,
 ) -> Result<Processed, IdentError> {
-    let h = rec.sample_period().map_err(IdentError::Input)?;
+    let h = rec
+        .sample_period()
+        .map_err(|source| IdentError::Sampling { path: None, source })?;
     let n = joints.len();
     let dec = p.decimation.max(1);
     #[allow(clippy::cast_precision_loss)]
     let nyquist = 0.5 / (h * dec as f64);
     if p.cutoff_hz >= nyquist {
-        return Err(IdentError::Input(format!(
-            "identification.cutoff_hz = {}: must stay below {nyquist} Hz, the Nyquist frequency after decimation by {dec}",
-            p.cutoff_hz
-        )));
+        return Err(ValueError::with_value(
+            "identification.cutoff_hz",
+            p.cutoff_hz,
+            format!(
+                "must stay below {nyquist} Hz, the Nyquist frequency after decimation by {dec}"
+            ),
+        )
+        .into());
     }
     let filter = Butterworth2::lowpass(p.cutoff_hz, 1.0 / h)?;
     let q: Vec<Vec<f64>> = rec.q.iter().map(|c| filter.filtfilt(c)).collect();
@@ -265,14 +314,99 @@ pub fn process(
         .filter(|&k| rec.t[k] >= t0 && rec.t[k] <= t1)
         .collect();
     if kept.is_empty() {
-        return Err(IdentError::Input(format!(
-            "no samples left after discarding the first {} s and the last {edge} s",
-            p.skip_before_s.max(edge)
-        )));
+        return Err(IdentError::NoSamplesLeft {
+            first_s: p.skip_before_s.max(edge),
+            last_s: edge,
+        });
     }
     Ok(Processed {
         samples,
         kept,
         filter,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(tag: &str, text: &str) -> std::path::PathBuf {
+        let p = std::env::temp_dir().join(format!(
+            "flexjoint-ident-data-{tag}-{}.csv",
+            std::process::id()
+        ));
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn csv_errors_name_the_file_the_column_and_the_line() {
+        let joints = vec!["q1".to_owned()];
+        let p = write("missing", "t [s],q.q1 [rad],theta.q1 [rad]\n0,0,0\n");
+        match Record::read_csv(&p, &joints) {
+            Err(IdentError::MissingColumn { path, column }) => {
+                assert_eq!(path, p);
+                assert_eq!(column, "tau.q1");
+            }
+            other => panic!("{other:?}"),
+        }
+        let p = write(
+            "cell",
+            "t [s],q.q1 [rad],theta.q1 [rad],tau.q1 [N·m]\n0,0,0,0\n0.1,x,0,0\n",
+        );
+        let e = Record::read_csv(&p, &joints).unwrap_err();
+        assert!(e.is_input());
+        match &e {
+            IdentError::NotANumber {
+                line, column, cell, ..
+            } => assert_eq!((*line, column.as_str(), cell.as_str()), (3, "q.q1", "x")),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}: line 3, column 'q.q1': 'x' is not a finite number",
+                p.display()
+            )
+        );
+        let p = write(
+            "short",
+            "t [s],q.q1 [rad],theta.q1 [rad],tau.q1 [N·m]\n0,0,0,0\n0.1,0,0,0\n",
+        );
+        let e = Record::read_csv(&p, &joints).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IdentError::Sampling {
+                    path: Some(_),
+                    source: SamplingError::TooFew { samples: 2 }
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            format!("{}: 2 samples: at least 3 are needed", p.display())
+        );
+        let missing = p.with_extension("absent");
+        assert!(matches!(
+            Record::read_csv(&missing, &joints),
+            Err(IdentError::Io { .. })
+        ));
+    }
+
+    #[test]
+    fn irregular_sampling_gives_the_time_and_the_steps() {
+        let mut r = Record::with_capacity(0, 4);
+        r.t = vec![0.0, 1.0, 2.0, 4.0];
+        match r.sample_period() {
+            Err(SamplingError::Irregular { t, step, mean_step }) => {
+                assert_eq!((t, step), (1.0, 1.0));
+                assert!((mean_step - 4.0 / 3.0).abs() < 1e-12);
+            }
+            other => panic!("{other:?}"),
+        }
+        r.t = vec![0.0, 0.0, 0.0];
+        assert_eq!(r.sample_period(), Err(SamplingError::NotIncreasing));
+    }
 }

@@ -123,7 +123,7 @@ pub struct DesignOptions {
 /// the bounds. Deterministic for a given seed.
 ///
 /// # Errors
-/// [`IdentError::Input`] for bounds of the wrong length or not positive.
+/// [`IdentError::Invalid`] for bounds of the wrong length or not positive.
 pub fn design(
     model: &Model,
     s: &Structure,
@@ -144,19 +144,22 @@ pub fn design(
         ("max_velocity", &bounds.max_velocity),
     ] {
         if v.len() != n {
-            return Err(IdentError::Input(format!(
-                "identification.{name}: {} values for {n} joints",
-                v.len()
-            )));
+            return Err(IdentError::invalid(
+                format!("identification.{name}"),
+                format!("{} values for {n} joints", v.len()),
+            ));
         }
     }
     for i in 0..n {
         let positive = bounds.amplitude[i] > 0.0 && bounds.max_velocity[i] > 0.0;
         if !bounds.hold[i] && !positive {
-            return Err(IdentError::Input(format!(
-                "identification: joint {}: amplitude {} and max_velocity {} must be positive",
-                s.joints[i], bounds.amplitude[i], bounds.max_velocity[i]
-            )));
+            return Err(IdentError::invalid(
+                "identification",
+                format!(
+                    "joint {}: amplitude {} and max_velocity {} must be positive",
+                    s.joints[i], bounds.amplitude[i], bounds.max_velocity[i]
+                ),
+            ));
         }
     }
     let mut rng = SplitMix64(seed);

@@ -1,6 +1,8 @@
 //! Zero-phase low-pass filtering and numerical differentiation of sampled
 //! encoder data.
 
+use flexjoint_model::ValueError;
+
 use crate::IdentError;
 
 /// Second-order Butterworth low-pass section from the bilinear transform
@@ -25,17 +27,23 @@ impl Butterworth2 {
     /// `sample_rate_hz`.
     ///
     /// # Errors
-    /// [`IdentError::Input`] unless `0 < cutoff_hz < sample_rate_hz / 2`.
+    /// [`IdentError::Invalid`] (key `identification.cutoff_hz`) unless
+    /// `0 < cutoff_hz < sample_rate_hz / 2`.
     pub fn lowpass(cutoff_hz: f64, sample_rate_hz: f64) -> Result<Self, IdentError> {
         if !(cutoff_hz.is_finite()
             && sample_rate_hz.is_finite()
             && cutoff_hz > 0.0
             && cutoff_hz < 0.5 * sample_rate_hz)
         {
-            return Err(IdentError::Input(format!(
-                "identification.cutoff_hz = {cutoff_hz}: must lie between 0 and half the sample rate ({} Hz)",
-                0.5 * sample_rate_hz
-            )));
+            return Err(ValueError::with_value(
+                "identification.cutoff_hz",
+                cutoff_hz,
+                format!(
+                    "must lie between 0 and half the sample rate ({} Hz)",
+                    0.5 * sample_rate_hz
+                ),
+            )
+            .into());
         }
         let k = (std::f64::consts::PI * cutoff_hz / sample_rate_hz).tan();
         let s2 = std::f64::consts::SQRT_2;
@@ -196,7 +204,18 @@ mod tests {
 
     #[test]
     fn bad_cutoff_is_rejected() {
-        assert!(Butterworth2::lowpass(600.0, 1000.0).is_err());
+        match Butterworth2::lowpass(600.0, 1000.0) {
+            Err(IdentError::Invalid {
+                file: None,
+                key,
+                value,
+                ..
+            }) => assert_eq!(
+                (key.as_str(), value.as_deref()),
+                ("identification.cutoff_hz", Some("600"))
+            ),
+            other => panic!("{other:?}"),
+        }
         assert!(Butterworth2::lowpass(0.0, 1000.0).is_err());
     }
 }

@@ -57,7 +57,7 @@ pub struct Fit {
 /// the regressor is rank deficient (all named). Parameters that the data
 /// determine only in combination (the covariance is singular in their
 /// direction) get an infinite standard error,
-/// [`IdentError::Input`] for too few rows.
+/// [`IdentError::TooFewRows`] for too few rows.
 pub fn fit(
     st: &Stacked,
     s: &Structure,
@@ -66,10 +66,10 @@ pub fn fit(
 ) -> Result<Fit, IdentError> {
     let p = s.linear_len() + if s.stribeck { s.dof() } else { 0 };
     if st.rows() <= p {
-        return Err(IdentError::Input(format!(
-            "{} regression rows for {p} parameters: record more samples",
-            st.rows()
-        )));
+        return Err(IdentError::TooFewRows {
+            rows: st.rows(),
+            parameters: p,
+        });
     }
     // a joint that barely moves: its friction is not separable (the speed
     // must leave the smoothing band of tanh(v/v_s) for Coulomb and viscous

@@ -126,8 +126,8 @@ pub struct StandardMapping {
 /// estimates and their standard errors.
 ///
 /// # Errors
-/// [`IdentError::Runtime`] when not even the scaled prior is physically
-/// valid.
+/// [`IdentError::NoValidInertials`] when not even the scaled prior is
+/// physically valid.
 pub fn standard_parameters(
     prior: &Model,
     p: &DMatrix<f64>,
@@ -178,9 +178,7 @@ pub fn standard_parameters(
         (m, 1.0)
     } else {
         let Some(m0) = valid(0.0) else {
-            return Err(IdentError::Runtime(
-                "the identified base parameters give no physically valid link inertials".to_owned(),
-            ));
+            return Err(IdentError::NoValidInertials);
         };
         let (mut lo, mut hi, mut best) = (0.0, 1.0, m0);
         for _ in 0..40 {

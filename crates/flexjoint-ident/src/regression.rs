@@ -38,7 +38,7 @@ impl Structure {
     /// The structure of `model` with the smoothing velocities of `joints`.
     ///
     /// # Errors
-    /// [`IdentError::Input`] if the base parameters cannot be computed.
+    /// [`IdentError::Model`] if the base parameters cannot be computed.
     pub fn new(model: &Model, joints: &[JointParams], stribeck: bool) -> Result<Self, IdentError> {
         let base = BaseParameters::compute(model)?;
         Ok(Self {
@@ -107,7 +107,7 @@ impl Structure {
     /// friction coefficients and the Stribeck exponents.
     ///
     /// # Errors
-    /// [`IdentError::Input`] for a model of another size.
+    /// [`IdentError::Model`] for a model of another size.
     pub fn parameters_of(
         &self,
         model: &Model,
@@ -192,7 +192,7 @@ impl Stacked {
     /// filtered at the full rate first.
     ///
     /// # Errors
-    /// [`IdentError::Input`] for samples of the wrong size.
+    /// [`IdentError::Model`] for samples of the wrong size.
     pub fn new(
         model: &Model,
         s: &Structure,

@@ -17,7 +17,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::config::{Mismatch, PlantKind, Scenario, TrajectoryConfig};
 use crate::kinds::{BuildContext, Registry, ResolvedController, ResolvedObserver};
 use crate::per_joint::PerJoint;
-use crate::ScenarioError;
+use crate::{InFile, ScenarioError};
 
 /// Every component of a scenario, ready to run.
 pub struct Built {
@@ -90,18 +90,14 @@ impl Built {
     }
 }
 
-fn input(msg: impl Into<String>) -> ScenarioError {
-    ScenarioError::Input(msg.into())
-}
-
 fn expand(v: &PerJoint, key: &str, n: usize, source: &str) -> Result<DVector<f64>, ScenarioError> {
-    let vals = v
-        .expand(key, n)
-        .map_err(|m| input(format!("{source}: {m}")))?;
+    let vals = v.expand(key, n).in_file(source)?;
     if let Some(x) = vals.iter().find(|x| !x.is_finite()) {
-        return Err(input(format!(
-            "{source}: {key}: {x} is not a finite number"
-        )));
+        return Err(ScenarioError::invalid(
+            source,
+            key,
+            format!("{x} is not a finite number"),
+        ));
     }
     Ok(DVector::from_vec(vals))
 }
@@ -111,15 +107,12 @@ fn expand(v: &PerJoint, key: &str, n: usize, source: &str) -> Result<DVector<f64
 /// every friction coefficient by `1 + friction_percent/100`.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] if the scaled model is not physically valid
+/// [`ScenarioError::Model`] if the scaled model is not physically valid
 /// (it always is for percentages above −100).
 pub fn mismatched(robot: &Robot, m: &Mismatch) -> Result<Robot, ScenarioError> {
     let mut r = robot.clone();
     let pi = robot.model.inertial_parameters() * (1.0 + m.inertia_percent / 100.0);
-    r.model = robot
-        .model
-        .with_inertial_parameters(&pi)
-        .map_err(|e| input(e.to_string()))?;
+    r.model = robot.model.with_inertial_parameters(&pi)?;
     r.model
         .set_gravity(robot.model.gravity() * (1.0 + m.gravity_percent / 100.0));
     let fs = 1.0 + m.friction_percent / 100.0;
@@ -139,20 +132,19 @@ fn coefficients(
     n: usize,
     source: &str,
 ) -> Result<DMatrix<f64>, ScenarioError> {
+    let bad = |message: String| Err(ScenarioError::invalid(source, key, message));
     if rows.len() != n {
-        return Err(input(format!(
-            "{source}: {key}: {} lists given, the robot has {n} joints",
+        return bad(format!(
+            "{} lists given, the robot has {n} joints",
             rows.len()
-        )));
+        ));
     }
     let l = rows.first().map_or(0, Vec::len);
     if l == 0 || rows.iter().any(|r| r.len() != l) {
-        return Err(input(format!(
-            "{source}: {key}: every joint needs the same number (at least 1) of coefficients"
-        )));
+        return bad("every joint needs the same number (at least 1) of coefficients".to_owned());
     }
     if let Some(x) = rows.iter().flatten().find(|x| !x.is_finite()) {
-        return Err(input(format!("{source}: {key}: {x} is not finite")));
+        return bad(format!("{x} is not finite"));
     }
     Ok(DMatrix::from_fn(n, l, |i, k| rows[i][k]))
 }
@@ -165,16 +157,23 @@ fn model_file(
     stiffness_scale: f64,
     source: &str,
 ) -> Result<Robot, ScenarioError> {
-    let mut m = Robot::from_file(path).map_err(|e| input(format!("{source}: model: {e}")))?;
+    let mut m = Robot::from_file(path).map_err(|e| ScenarioError::ModelFile {
+        file: source.to_owned(),
+        source: e,
+    })?;
     let names = |r: &Robot| -> Vec<String> { r.model.joint_names().map(str::to_owned).collect() };
     let kinds = |r: &Robot| -> Vec<_> { r.model.bodies().iter().map(|b| b.kind).collect() };
     if names(&m) != names(robot) || kinds(&m) != kinds(robot) {
-        return Err(input(format!(
-            "{source}: model: {} has joints [{}], the robot has [{}]",
-            path.display(),
-            names(&m).join(", "),
-            names(robot).join(", ")
-        )));
+        return Err(ScenarioError::invalid(
+            source,
+            "model",
+            format!(
+                "{} has joints [{}], the robot has [{}]",
+                path.display(),
+                names(&m).join(", "),
+                names(robot).join(", ")
+            ),
+        ));
     }
     for j in &mut m.joints {
         if let Transmission::Elastic { stiffness } = &mut j.transmission {
@@ -188,8 +187,9 @@ fn model_file(
 /// directory and `source` its name for messages.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] for a missing or invalid robot file, values of
-/// the wrong length, or invalid gains.
+/// [`ScenarioError::Model`] for a missing or invalid robot file,
+/// [`ScenarioError::Invalid`] for values of the wrong length or not
+/// finite, [`ScenarioError::Component`] for gains a component rejects.
 pub fn build(scenario: Scenario, dir: &Path, source: &str) -> Result<Built, ScenarioError> {
     Registry::builtin().build(scenario, dir, source)
 }
@@ -218,7 +218,7 @@ fn build_with(
     source: &str,
 ) -> Result<Built, ScenarioError> {
     let robot_path = dir.join(&scenario.robot);
-    let mut robot = Robot::from_file(&robot_path).map_err(|e| input(e.to_string()))?;
+    let mut robot = Robot::from_file(&robot_path)?;
     for j in &mut robot.joints {
         if let Transmission::Elastic { stiffness } = &mut j.transmission {
             *stiffness *= scenario.stiffness_scale;
@@ -231,8 +231,7 @@ fn build_with(
         Some(file) => model_file(&dir.join(file), &robot, scenario.stiffness_scale, source)?,
     };
 
-    let mut plant = NativePlant::new(&robot, scenario.integrator)
-        .map_err(|e| input(format!("{source}: {e}")))?;
+    let mut plant = NativePlant::new(&robot, scenario.integrator).in_file(source)?;
     let mut rapier = match scenario.plant {
         PlantKind::Native => None,
         PlantKind::Rapier => Some(rapier_plant(&scenario, &robot, &robot_path, source)?),
@@ -254,6 +253,11 @@ fn build_with(
             source,
         )? * (2.0 * PI),
     };
+    let disturbance_error = |e| ScenarioError::Component {
+        file: source.to_owned(),
+        key: Some("disturbance".to_owned()),
+        source: e,
+    };
     plant
         .set_motor_friction(
             &expand(&dc.motor_coulomb, "disturbance.motor_coulomb", n, source)?,
@@ -264,14 +268,12 @@ fn build_with(
                 source,
             )?,
         )
-        .map_err(|e| input(format!("{source}: disturbance: {e}")))?;
+        .map_err(disturbance_error)?;
     if let Some(r) = rapier.as_mut() {
         let (fc, vm) = plant.motor_friction();
-        r.set_motor_friction(fc, vm)
-            .map_err(|e| input(format!("{source}: disturbance: {e}")))?;
+        r.set_motor_friction(fc, vm).map_err(disturbance_error)?;
     }
-    let sensors = Sensors::new(&robot.model, scenario.sensors, scenario.seed)
-        .map_err(|e| input(format!("{source}: {e}")))?;
+    let sensors = Sensors::new(&robot.model, scenario.sensors, scenario.seed).in_file(source)?;
 
     let trajectory: Box<dyn Trajectory> = match &scenario.trajectory {
         TrajectoryConfig::Sinusoid {
@@ -342,7 +344,11 @@ fn build_with(
         ),
     ] {
         if let Some(x) = v.iter().find(|x| x.is_nan() || **x <= 0.0) {
-            return Err(input(format!("{source}: {k}: {x} must be positive")));
+            return Err(ScenarioError::invalid(
+                source,
+                k,
+                format!("{x} must be positive"),
+            ));
         }
     }
 
@@ -379,12 +385,10 @@ fn rapier_plant(
     robot_path: &Path,
     source: &str,
 ) -> Result<RapierPlant, ScenarioError> {
-    let err = |e: flexjoint_rapier::RapierError| input(format!("{source}: {e}"));
-    let urdf_file = urdf_path(robot_path).map_err(err)?;
-    let urdf = std::fs::read_to_string(&urdf_file)
-        .map_err(|e| input(format!("{}: cannot read file: {e}", urdf_file.display())))?;
+    let urdf_file = urdf_path(robot_path).in_file(source)?;
+    let urdf = std::fs::read_to_string(&urdf_file).map_err(|e| ScenarioError::io(&urdf_file, e))?;
     let colliders =
-        link_colliders(&robot.model, &urdf, &urdf_file.display().to_string()).map_err(err)?;
+        link_colliders(&robot.model, &urdf, &urdf_file.display().to_string()).in_file(source)?;
     RapierPlant::new(
         robot,
         colliders,
@@ -393,7 +397,7 @@ fn rapier_plant(
             dt: scenario.rapier.dt,
         },
     )
-    .map_err(err)
+    .in_file(source)
 }
 
 /// The model-based observer of a resolved `[observer]` table, on the
@@ -405,9 +409,9 @@ fn rapier_plant(
 /// it.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] for invalid gains (`ε ≤ 0`, non-Hurwitz
-/// polynomials, poles that are not negative, negative noise densities),
-/// naming the scenario.
+/// [`ScenarioError::Invalid`] or [`ScenarioError::Component`] for invalid
+/// gains (`ε ≤ 0`, non-Hurwitz polynomials, poles that are not negative,
+/// negative noise densities), naming the scenario.
 pub fn model_observer(
     observer: &ResolvedObserver,
     model_robot: &Robot,
@@ -453,7 +457,7 @@ fn initial_state(
         Some(v) => x.theta = expand(v, "initial.theta", n, source)?,
         None => {
             let mut data = Data::new(&robot.model);
-            let g = gravity(&robot.model, &mut data, &x.q).map_err(|e| input(e.to_string()))?;
+            let g = gravity(&robot.model, &mut data, &x.q)?;
             for (i, j) in robot.joints.iter().enumerate() {
                 x.theta[i] = j.motor_angle_for(x.q[i], g[i]);
             }
@@ -473,13 +477,13 @@ fn initial_state(
 /// Resets the plant to the initial state and resets the controller.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] if the plant rejects the state.
+/// [`ScenarioError::InitialState`] if the plant rejects the state.
 pub fn reset(built: &mut Built) -> Result<(), ScenarioError> {
     let initial = built.initial.clone();
     built
         .active_plant()
         .reset(&initial)
-        .map_err(|e| input(format!("initial state: {e}")))?;
+        .map_err(ScenarioError::InitialState)?;
     built.controller.reset();
     Ok(())
 }

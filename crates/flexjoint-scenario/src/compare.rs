@@ -5,7 +5,7 @@ use std::path::Path;
 
 use flexjoint_control::AdaptiveController;
 
-use crate::{build, run, Scenario, ScenarioError};
+use crate::{build, run, InFile, Scenario, ScenarioError};
 
 /// Metrics of one scenario run for the comparison table.
 #[derive(Debug, Clone)]
@@ -31,7 +31,8 @@ pub struct ComparisonRow {
 /// Runs `file` with `overrides` and collects its comparison row.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] for an invalid scenario.
+/// As [`Scenario::from_file`], [`build`] and [`run`] for an invalid
+/// scenario.
 pub fn compare_one(
     file: &Path,
     overrides: &[String],
@@ -44,15 +45,10 @@ pub fn compare_one(
     let out = run(&mut b, &mut |_| {})?;
     let adapted_error = match b.controller.adapted_parameters() {
         Some(pi) => {
-            let base = AdaptiveController::base_parameters_for(&b.robot.model, false)
-                .map_err(|e| ScenarioError::Input(e.to_string()))?;
-            let err = |e: flexjoint_model::ModelError| ScenarioError::Input(e.to_string());
-            let truth = base
-                .from_standard(&b.robot.model.inertial_parameters())
-                .map_err(err)?;
-            let start = base
-                .from_standard(&b.model_robot.model.inertial_parameters())
-                .map_err(err)?;
+            let base =
+                AdaptiveController::base_parameters_for(&b.robot.model, false).in_file(&shown)?;
+            let truth = base.from_standard(&b.robot.model.inertial_parameters())?;
+            let start = base.from_standard(&b.model_robot.model.inertial_parameters())?;
             if pi.len() == truth.len() {
                 let scale = truth.norm();
                 Some((
@@ -128,7 +124,7 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
 /// so that the laws, not the drives, are compared).
 ///
 /// # Errors
-/// [`ScenarioError::Input`] for an invalid scenario.
+/// As [`compare_one`].
 pub fn compare_controllers(
     dir: &Path,
     kinds: &[&str],

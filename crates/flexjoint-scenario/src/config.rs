@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::kinds::ComponentConfig;
 use crate::per_joint::PerJoint;
-use crate::ScenarioError;
+use crate::{InFile, ScenarioError};
 
 /// A scenario: which robot, which components, how long, how measured.
 /// Every table rejects unknown keys. Paths are relative to the scenario file.
@@ -290,11 +290,11 @@ impl Scenario {
     /// strings when they do not parse as one).
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] naming the file and the key or line.
+    /// [`ScenarioError::Io`] for an unreadable file, else as
+    /// [`Scenario::from_toml_str`].
     pub fn from_file(path: &Path, overrides: &[String]) -> Result<(Self, PathBuf), ScenarioError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Input(format!("{shown}: cannot read file: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::io(path, e))?;
         let s = Self::from_toml_str(&text, &shown, overrides)?;
         Ok((s, path.parent().unwrap_or(Path::new("")).to_path_buf()))
     }
@@ -302,33 +302,31 @@ impl Scenario {
     /// Parses scenario text; `source` names it in errors.
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] naming the source and the key or line.
+    /// [`ScenarioError::Toml`] naming the source and the line,
+    /// [`ScenarioError::Override`] for a malformed override, else as
+    /// [`Scenario::validate`].
     pub fn from_toml_str(
         text: &str,
         source: &str,
         overrides: &[String],
     ) -> Result<Self, ScenarioError> {
-        let mut value: toml::Table = toml::from_str(text).map_err(|e| {
-            ScenarioError::Input(format!("{source}: {}", crate::toml_error_line(text, &e)))
-        })?;
+        let mut value: toml::Table =
+            toml::from_str(text).map_err(|e| toml_error(source, text, false, e))?;
         for o in overrides {
-            apply_override(&mut value, o)
-                .map_err(|m| ScenarioError::Input(format!("--set {o}: {m}")))?;
+            apply_override(&mut value, o).map_err(|message| ScenarioError::Override {
+                assignment: o.clone(),
+                message,
+            })?;
         }
         let mut merged_text = None;
         let mut s: Scenario = if overrides.is_empty() {
-            toml::from_str(text).map_err(|e| {
-                ScenarioError::Input(format!("{source}: {}", crate::toml_error_line(text, &e)))
-            })?
+            toml::from_str(text).map_err(|e| toml_error(source, text, false, e))?
         } else {
-            let merged = toml::to_string(&value)
-                .map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
-            let s = toml::from_str(&merged).map_err(|e| {
-                ScenarioError::Input(format!(
-                    "{source} (after --set overrides): {}",
-                    crate::toml_error_line(&merged, &e)
-                ))
+            let merged = toml::to_string(&value).map_err(|e| ScenarioError::Serialize {
+                what: source.to_owned(),
+                source: Box::new(e),
             })?;
+            let s = toml::from_str(&merged).map_err(|e| toml_error(source, &merged, true, e))?;
             merged_text = Some(merged);
             s
         };
@@ -342,13 +340,12 @@ impl Scenario {
     /// Checks ranges that the schema cannot express.
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] naming the key and value.
+    /// [`ScenarioError::Invalid`] naming the key and value;
+    /// [`ScenarioError::Component`] or [`ScenarioError::Sim`] for sensor or
+    /// integrator settings the simulation crate rejects.
     pub fn validate(&self, source: &str) -> Result<(), ScenarioError> {
-        let bad = |key: &str, v: f64, what: &str| {
-            Err(ScenarioError::Input(format!(
-                "{source}: {key} = {v}: {what}"
-            )))
-        };
+        let bad =
+            |key: &str, v: f64, what: &str| Err(ScenarioError::invalid_value(source, key, v, what));
         if !(self.duration.is_finite() && self.duration > 0.0) {
             return bad(
                 "duration",
@@ -398,22 +395,18 @@ impl Scenario {
         }
         if let Some(env) = &self.environment {
             if self.plant != PlantKind::Rapier {
-                return Err(ScenarioError::Input(format!(
-                    "{source}: environment: needs plant = \"rapier\" (the native plant has no contact)"
-                )));
+                return Err(ScenarioError::invalid(
+                    source,
+                    "environment",
+                    "needs plant = \"rapier\" (the native plant has no contact)",
+                ));
             }
-            env.validate()
-                .map_err(|m| ScenarioError::Input(format!("{source}: {m}")))?;
+            env.validate().in_file(source)?;
         }
-        self.integrator
-            .validate()
-            .map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
-        self.sensors
-            .validate()
-            .map_err(|e| ScenarioError::Input(format!("{source}: {e}")))?;
+        self.integrator.validate().in_file(source)?;
+        self.sensors.validate().in_file(source)?;
         if let Some(id) = &self.identification {
-            id.validate()
-                .map_err(|m| ScenarioError::Input(format!("{source}: {m}")))?;
+            id.validate().in_file(source)?;
         }
         if let TrajectoryConfig::Fourier {
             base_frequency_hz, ..
@@ -443,6 +436,18 @@ impl Scenario {
     #[must_use]
     pub fn control_period(&self) -> f64 {
         1.0 / self.control_rate_hz
+    }
+}
+
+/// A TOML error of `text` (read from `file`) with its location.
+fn toml_error(file: &str, text: &str, after_overrides: bool, e: toml::de::Error) -> ScenarioError {
+    ScenarioError::Toml {
+        file: file.to_owned(),
+        after_overrides,
+        location: e
+            .span()
+            .map(|s| flexjoint_model::describe_location(text, s.start)),
+        source: Box::new(e),
     }
 }
 
@@ -477,4 +482,118 @@ fn apply_override(root: &mut toml::Table, assignment: &str) -> Result<(), String
 
 fn one() -> f64 {
     1.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = "robot = \"r.toml\"\nduration = 1.0\ncontrol_rate_hz = 1000.0\n\
+                        [controller]\nkind = \"pd\"\nkp = 1.0\nkd = 0.1\n";
+
+    fn parse(text: &str, overrides: &[&str]) -> Result<Scenario, ScenarioError> {
+        let o: Vec<String> = overrides.iter().map(|s| (*s).to_owned()).collect();
+        Scenario::from_toml_str(text, "s.toml", &o)
+    }
+
+    #[test]
+    fn a_bad_value_is_invalid_with_its_file_key_and_value() {
+        assert!(parse(BASE, &[]).is_ok());
+        let e = parse(&BASE.replace("duration = 1.0", "duration = -2.0"), &[]).unwrap_err();
+        assert!(e.is_input());
+        match &e {
+            ScenarioError::Invalid {
+                file,
+                key,
+                value,
+                message,
+            } => {
+                assert_eq!((file.as_str(), key.as_str()), ("s.toml", "duration"));
+                assert_eq!(value.as_deref(), Some("-2"));
+                assert_eq!(message, "must be a positive number of seconds");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(
+            e.to_string(),
+            "s.toml: duration = -2: must be a positive number of seconds"
+        );
+        // a key of a crate below (identification) keeps its full name
+        let e = parse(&format!("{BASE}[identification]\nharmonics = 0\n"), &[]).unwrap_err();
+        assert!(
+            matches!(&e, ScenarioError::Invalid { key, .. } if key == "identification.harmonics"),
+            "{e:?}"
+        );
+        // and so does the environment's
+        let text = format!(
+            "plant = \"rapier\"\n{BASE}[environment.port]\naxis = [0.0, 0.0, 0.0]\n\
+             inner_radius = 0.01\nthickness = 0.01\n"
+        );
+        let e = parse(&text, &[]).unwrap_err();
+        assert!(
+            matches!(&e, ScenarioError::Invalid { key, value: Some(v), .. }
+                if key == "environment.port.axis" && v == "[0.0, 0.0, 0.0]"),
+            "{e:?}"
+        );
+        // a value the sensors reject is the component's error in the file
+        let e = parse(
+            &format!("{BASE}[sensors]\nmotor = {{ noise_std = -1.0 }}\n"),
+            &[],
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&e, ScenarioError::Component { file, key: None, .. } if file == "s.toml"),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn syntax_schema_and_override_errors_are_located() {
+        let e = parse("robot = [\n", &[]).unwrap_err();
+        match &e {
+            ScenarioError::Toml {
+                file,
+                after_overrides: false,
+                location: Some(at),
+                ..
+            } => {
+                assert_eq!(file, "s.toml");
+                assert!(at.starts_with("line 1"), "{at}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let e = parse(BASE, &["duration=abc"]).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                ScenarioError::Toml {
+                    after_overrides: true,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with("s.toml (after --set overrides): line"),
+            "{e}"
+        );
+        let e = parse(BASE, &["duration.x=1"]).unwrap_err();
+        match &e {
+            ScenarioError::Override {
+                assignment,
+                message,
+            } => assert_eq!(
+                (assignment.as_str(), message.as_str()),
+                ("duration.x=1", "'duration' is not a table")
+            ),
+            other => panic!("{other:?}"),
+        }
+        let e = Scenario::from_file(Path::new("/nonexistent/s.toml"), &[]).unwrap_err();
+        assert!(
+            matches!(&e, ScenarioError::Io { path, .. } if path == Path::new("/nonexistent/s.toml")),
+            "{e:?}"
+        );
+        assert!(std::error::Error::source(&e).is_some());
+    }
 }

@@ -36,10 +36,6 @@ pub struct Identified {
     pub robot: Option<Robot>,
 }
 
-fn input(m: impl Into<String>) -> ScenarioError {
-    ScenarioError::Input(m.into())
-}
-
 /// Runs the identification of a scenario file and writes into `out`:
 ///
 /// - `excitation.csv` (the excitation record: encoders and torque) and
@@ -62,13 +58,19 @@ fn input(m: impl Into<String>) -> ScenarioError {
 /// `progress` receives one line per stage.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] for a bad scenario file; [`ScenarioError::Ident`]
-/// with [`IdentError::Input`] for a bad data file or identification
-/// setting, [`IdentError::Unidentifiable`] when the excitation does not
-/// determine every parameter, [`IdentError::Runtime`] when a run diverges
-/// or the identified inertials are not physically valid (the outputs
-/// written up to then remain); [`ScenarioError::Output`] or
-/// [`IdentError::Output`] when an output cannot be written.
+/// Bad input ([`ScenarioError::is_input`]) for a bad scenario file, data
+/// file or identification setting: the scenario's errors,
+/// [`ScenarioError::Invalid`], or [`ScenarioError::Ident`] with an input
+/// [`IdentError`]. Else [`ScenarioError::Ident`] with
+/// [`IdentError::Unidentifiable`] when the excitation does not determine
+/// every parameter, [`IdentError::ExcitationDiverged`] or
+/// [`IdentError::ValidationDiverged`] when a run stops,
+/// [`IdentError::ModelNotWritten`] when the identified inertials are not
+/// physically valid (the outputs written up to then remain); an output
+/// error ([`ScenarioError::CreateDir`], [`ScenarioError::Output`],
+/// [`ScenarioError::Copy`], [`ScenarioError::Plot`],
+/// [`ScenarioError::WriteModel`] or [`IdentError::Output`]) when an output
+/// cannot be written.
 pub fn identify(
     path: &Path,
     overrides: &[String],
@@ -78,17 +80,24 @@ pub fn identify(
     let source = path.display().to_string();
     let (scenario, dir) = Scenario::from_file(path, overrides)?;
     let cfg = scenario.identification.clone().unwrap_or_default();
-    std::fs::create_dir_all(out)
-        .map_err(|e| ScenarioError::Output(format!("{}: cannot create: {e}", out.display())))?;
+    std::fs::create_dir_all(out).map_err(|source| ScenarioError::CreateDir {
+        path: out.to_path_buf(),
+        source,
+    })?;
 
     if cfg.data.is_none() {
         #[allow(clippy::cast_precision_loss)]
         let nyquist = 0.5 * scenario.control_rate_hz / cfg.decimation as f64;
         if cfg.cutoff_hz >= nyquist {
-            return Err(input(format!(
-                "{source}: identification.cutoff_hz = {}: must stay below {nyquist} Hz, the Nyquist frequency after decimation by {}",
-                cfg.cutoff_hz, cfg.decimation
-            )));
+            return Err(ScenarioError::invalid_value(
+                &source,
+                "identification.cutoff_hz",
+                cfg.cutoff_hz,
+                format!(
+                    "must stay below {nyquist} Hz, the Nyquist frequency after decimation by {}",
+                    cfg.decimation
+                ),
+            ));
         }
     }
     let built = build(scenario.clone(), &dir, &source)?;
@@ -166,12 +175,11 @@ pub fn identify(
             let rec = simulate(s, &dir, &source)?;
             rec.write_csv(&out.join("excitation.csv"), &joints, &prismatic)?;
             if let Some(e) = rec.error.clone() {
-                return Err(runtime(format!(
-                    "excitation run: {e} (record so far in {}); the scenario's [controller] must \
-                     track the designed excitation: tune it, or make the excitation gentler with \
-                     identification.amplitude and identification.max_velocity",
-                    out.join("excitation.csv").display()
-                )));
+                return Err(IdentError::ExcitationDiverged {
+                    record: out.join("excitation.csv"),
+                    source: e,
+                }
+                .into());
             }
             (rec.record, period)
         }
@@ -200,7 +208,7 @@ pub fn identify(
             let rec = simulate(scenario.clone(), &dir, &source)?;
             rec.write_csv(&out.join("validation.csv"), &joints, &prismatic)?;
             if let Some(e) = rec.error {
-                return Err(runtime(format!("validation run: {e}")));
+                return Err(IdentError::ValidationDiverged { source: e }.into());
             }
             rec.record
         }
@@ -242,14 +250,14 @@ pub fn identify(
 
     // identified model
     let estimate = concat(&result.linear, &result.stribeck);
-    let mut model_error = None;
+    let mut model_error: Option<IdentError> = None;
     let mut id_robot = None;
     let mut mapping_json = Value::Null;
     // friction coefficients estimated below zero (not significant, or a
     // model error) enter the model file as zero
     let mut clamped: Vec<String> = Vec::new();
     match identified_robot(&prior, &structure, &result, truth_robot.model.gravity()) {
-        Err(e) => model_error = Some(e.to_string()),
+        Err(e) => model_error = Some(e),
         Ok(idr) => {
             mapping_json = json!({
                 "body_scale": idr.body_scale,
@@ -310,7 +318,7 @@ pub fn identify(
         "validation_torque_rms_true": pred_true.as_ref().map(&rms),
         "excitation": exc_json,
         "model_file": id_robot.as_ref().map(|_| "identified-model.toml"),
-        "model_error": model_error,
+        "model_error": model_error.as_ref().map(ToString::to_string),
         "standard_parameter_mapping": mapping_json,
         "model_friction_clamped_to_zero": clamped,
     });
@@ -345,16 +353,16 @@ pub fn identify(
             &out.join(format!("torque_validation.{ext}")),
             "Measured and predicted joint torques (validation)",
             &panels,
-        )
-        .map_err(ScenarioError::Output)?;
+        )?;
     }
 
     if let Some(r) = &id_robot {
         write_model_file(r, &prior, scenario.stiffness_scale, out)?;
-    } else if let Some(e) = report["model_error"].as_str() {
-        return Err(runtime(format!(
-            "{e}; identified.json is written, identified-model.toml is not"
-        )));
+    } else if let Some(e) = model_error {
+        return Err(IdentError::ModelNotWritten {
+            source: Box::new(e),
+        }
+        .into());
     }
     Ok(Identified {
         report,
@@ -384,13 +392,7 @@ fn concat(a: &DVector<f64>, b: &DVector<f64>) -> DVector<f64> {
 }
 
 fn write_text(path: &Path, text: &str) -> Result<(), ScenarioError> {
-    std::fs::write(path, text)
-        .map_err(|e| ScenarioError::Output(format!("{}: cannot write: {e}", path.display())))
-}
-
-/// A run that stopped or a result that is unusable.
-fn runtime(m: String) -> ScenarioError {
-    ScenarioError::Ident(IdentError::Runtime(m))
+    std::fs::write(path, text).map_err(|e| ScenarioError::output(path, e))
 }
 
 struct Simulated {
@@ -441,12 +443,10 @@ fn write_model_file(
     let urdf_name = urdf
         .file_name()
         .map_or_else(|| PathBuf::from("robot.urdf"), PathBuf::from);
-    std::fs::copy(&urdf, out.join(&urdf_name)).map_err(|e| {
-        ScenarioError::Output(format!(
-            "cannot copy {} to {}: {e}",
-            urdf.display(),
-            out.display()
-        ))
+    std::fs::copy(&urdf, out.join(&urdf_name)).map_err(|source| ScenarioError::Copy {
+        from: urdf.clone(),
+        to: out.to_path_buf(),
+        source,
     })?;
     let mut file = r.clone();
     file.name = format!("{}-identified", r.name);
@@ -457,7 +457,7 @@ fn write_model_file(
     }
     let toml = file
         .to_toml(&urdf_name)
-        .map_err(|e| ScenarioError::Output(e.to_string()))?;
+        .map_err(ScenarioError::WriteModel)?;
     let header = format!(
         "# Identified model of {} written by `flexjoint identify`: link inertials and friction are\n\
          # estimates (identified.json has their standard errors); stiffness, gear ratios, motor\n\
@@ -475,6 +475,6 @@ fn urdf_path(robot_file: &Path) -> Result<PathBuf, ScenarioError> {
     if is_urdf {
         return Ok(robot_file.to_path_buf());
     }
-    let file = RobotFile::read(robot_file).map_err(|e| input(e.to_string()))?;
+    let file = RobotFile::read(robot_file)?;
     Ok(robot_file.parent().unwrap_or(Path::new("")).join(file.urdf))
 }

@@ -77,6 +77,39 @@ const PALETTE: [RGBColor; 7] = [
 ];
 const GRID: RGBColor = RGBColor(225, 225, 225);
 
+/// Why a figure could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlotError {
+    /// The embedded font could not be registered with plotters.
+    #[error("the embedded font DejaVuSans.ttf cannot be loaded")]
+    Font,
+    /// The file name ends neither in `.png` nor in `.svg`.
+    #[error("{}: cannot write: not a .png or .svg file", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Drawing into the file, or creating its directory, failed.
+    #[error("{}: cannot write: {source}", path.display())]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// The plotting backend's or the operating system's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+impl PlotError {
+    fn write(path: &Path, e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self::Write {
+            path: path.to_path_buf(),
+            source: Box::new(e),
+        }
+    }
+}
+
 /// One line of a [`Panel`].
 #[derive(Debug, Clone)]
 pub struct Series<'a> {
@@ -146,12 +179,12 @@ impl<'a> Panel<'a> {
 }
 
 /// Registers the embedded font once.
-fn ensure_font() -> Result<(), String> {
+fn ensure_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     if *REGISTERED.get_or_init(|| register_font(FONT, FontStyle::Normal, FONT_DATA).is_ok()) {
         Ok(())
     } else {
-        Err("the embedded font DejaVuSans.ttf cannot be loaded".to_owned())
+        Err(PlotError::Font)
     }
 }
 
@@ -159,8 +192,9 @@ fn ensure_font() -> Result<(), String> {
 /// an SVG file by its extension.
 ///
 /// # Errors
-/// A message naming `path` if it has another extension or cannot be written.
-pub fn plot_series(path: &Path, title: &str, panels: &[Panel<'_>]) -> Result<(), String> {
+/// A [`PlotError`] naming `path` if it has another extension or cannot be
+/// written.
+pub fn plot_series(path: &Path, title: &str, panels: &[Panel<'_>]) -> Result<(), PlotError> {
     plot_grid(path, title, panels, 1)
 }
 
@@ -169,13 +203,14 @@ pub fn plot_series(path: &Path, title: &str, panels: &[Panel<'_>]) -> Result<(),
 /// per row plus the title.
 ///
 /// # Errors
-/// A message naming `path` if it has another extension or cannot be written.
+/// [`PlotError::Format`] if `path` has another extension,
+/// [`PlotError::Write`] naming it if it cannot be written.
 pub fn plot_grid(
     path: &Path,
     title: &str,
     panels: &[Panel<'_>],
     columns: usize,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     ensure_font()?;
     let columns = columns.clamp(1, panels.len().max(1));
     let rows = panels.len().div_ceil(columns).max(1);
@@ -183,20 +218,22 @@ pub fn plot_grid(
         WIDTH,
         u32::try_from(rows).unwrap_or(u32::MAX / ROW_HEIGHT) * ROW_HEIGHT + 60,
     );
-    let fail = |e: &dyn std::fmt::Display| format!("{}: cannot write: {e}", path.display());
     match path.extension().and_then(|e| e.to_str()) {
         Some("png") => {
+            let fail = |e| PlotError::write(path, e);
             let root = BitMapBackend::new(path, size).into_drawing_area();
-            draw_figure(&root, title, panels, (rows, columns), Pen::Bitmap)
-                .map_err(|e| fail(&e))?;
-            root.present().map_err(|e| fail(&e))
+            draw_figure(&root, title, panels, (rows, columns), Pen::Bitmap).map_err(fail)?;
+            root.present().map_err(fail)
         }
         Some("svg") => {
+            let fail = |e| PlotError::write(path, e);
             let root = SVGBackend::new(path, size).into_drawing_area();
-            draw_figure(&root, title, panels, (rows, columns), Pen::Svg).map_err(|e| fail(&e))?;
-            root.present().map_err(|e| fail(&e))
+            draw_figure(&root, title, panels, (rows, columns), Pen::Svg).map_err(fail)?;
+            root.present().map_err(fail)
         }
-        _ => Err(fail(&"not a .png or .svg file")),
+        _ => Err(PlotError::Format {
+            path: path.to_path_buf(),
+        }),
     }
 }
 
@@ -204,15 +241,15 @@ pub fn plot_grid(
 /// created if needed) and returns their paths.
 ///
 /// # Errors
-/// A message naming the file that cannot be written.
+/// A [`PlotError`] naming the file that cannot be written.
 pub fn write_figure(
     dir: &Path,
     stem: &str,
     title: &str,
     panels: &[Panel<'_>],
     columns: usize,
-) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot write: {e}", dir.display()))?;
+) -> Result<Vec<PathBuf>, PlotError> {
+    std::fs::create_dir_all(dir).map_err(|e| PlotError::write(dir, e))?;
     let mut paths = Vec::with_capacity(2);
     for ext in ["png", "svg"] {
         let p = dir.join(format!("{stem}.{ext}"));
@@ -241,8 +278,8 @@ pub fn write_figure(
 /// Returns the paths written.
 ///
 /// # Errors
-/// A message naming the file that cannot be written.
-pub fn write_plots(dir: &Path, trace: &Trace, title: &str) -> Result<Vec<PathBuf>, String> {
+/// A [`PlotError`] naming the file that cannot be written.
+pub fn write_plots(dir: &Path, trace: &Trace, title: &str) -> Result<Vec<PathBuf>, PlotError> {
     let names = trace.joint_names();
     let joints = 0..names.len();
     let t = trace.t.as_slice();
@@ -256,7 +293,7 @@ pub fn write_plots(dir: &Path, trace: &Trace, title: &str) -> Result<Vec<PathBuf
     };
     let mut paths = Vec::new();
     let mut figure =
-        |stem: &str, what: &str, panels: &[Panel<'_>], columns: usize| -> Result<(), String> {
+        |stem: &str, what: &str, panels: &[Panel<'_>], columns: usize| -> Result<(), PlotError> {
             paths.extend(write_figure(
                 dir,
                 stem,
@@ -999,9 +1036,14 @@ mod tests {
         std::fs::create_dir_all(dir.join("position.png")).unwrap();
         let err = write_outputs(&dir, &b, &out, "open_loop.toml").unwrap_err();
         assert!(
-            matches!(&err, crate::ScenarioError::Output(m) if m.contains("position.png")),
+            matches!(
+                &err,
+                crate::ScenarioError::Plot(PlotError::Write { path, .. }) if path.ends_with("position.png")
+            ),
             "{err}"
         );
+        assert!(err.to_string().contains("position.png"), "{err}");
+        assert!(!err.is_input());
         assert!(dir.join("trace.csv").is_file() && dir.join("summary.json").is_file());
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -1044,7 +1086,17 @@ mod tests {
         );
         assert!(svg.contains("big [10³ N·m]"), "scale not in the label");
         let err = plot_series(&dir.join("x.pdf"), "t", &panels).unwrap_err();
-        assert!(err.contains("x.pdf"), "{err}");
+        assert!(
+            matches!(&err, PlotError::Format { path } if path.ends_with("x.pdf")),
+            "{err:?}"
+        );
+        assert_eq!(
+            err.to_string(),
+            format!(
+                "{}: cannot write: not a .png or .svg file",
+                dir.join("x.pdf").display()
+            )
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

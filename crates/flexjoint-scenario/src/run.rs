@@ -60,7 +60,7 @@ impl Recorder for WithProgress<'_> {
 /// completed fraction about a hundred times.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] if the initial state is rejected; simulation
+/// [`ScenarioError::InitialState`] if the initial state is rejected; simulation
 /// failures are returned inside [`RunOutput::error`] with the trace so far.
 pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, ScenarioError> {
     let total = built.loop_config.periods() + 1;
@@ -113,7 +113,7 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
 /// early, if any; everything before it has been recorded.
 ///
 /// # Errors
-/// [`ScenarioError::Input`] if the initial state is rejected.
+/// [`ScenarioError::InitialState`] if the initial state is rejected.
 pub fn run_recorded(
     built: &mut Built,
     recorder: &mut dyn Recorder,
@@ -222,31 +222,30 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
 /// returns the paths written.
 ///
 /// # Errors
-/// [`ScenarioError::Output`] naming the file that could not be written.
+/// [`ScenarioError::Output`] naming the file that could not be written, or
+/// [`ScenarioError::Plot`] for a figure.
 pub fn write_outputs(
     dir: &Path,
     built: &Built,
     out: &RunOutput,
     scenario_file: &str,
 ) -> Result<Vec<PathBuf>, ScenarioError> {
-    let werr = |p: &Path, e: &dyn std::fmt::Display| {
-        ScenarioError::Output(format!("{}: cannot write: {e}", p.display()))
-    };
-    std::fs::create_dir_all(dir).map_err(|e| werr(dir, &e))?;
+    std::fs::create_dir_all(dir).map_err(|e| ScenarioError::output(dir, e))?;
     let csv = dir.join("trace.csv");
     {
-        let f = std::fs::File::create(&csv).map_err(|e| werr(&csv, &e))?;
+        let f = std::fs::File::create(&csv).map_err(|e| ScenarioError::output(&csv, e))?;
         let mut w = std::io::BufWriter::new(f);
-        out.trace.write_csv(&mut w).map_err(|e| werr(&csv, &e))?;
-        std::io::Write::flush(&mut w).map_err(|e| werr(&csv, &e))?;
+        out.trace
+            .write_csv(&mut w)
+            .map_err(|e| ScenarioError::output(&csv, e))?;
+        std::io::Write::flush(&mut w).map_err(|e| ScenarioError::output(&csv, e))?;
     }
     let js = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&summary(built, out, scenario_file))
-        .map_err(|e| werr(&js, &e))?;
-    std::fs::write(&js, text + "\n").map_err(|e| werr(&js, &e))?;
+        .map_err(|e| ScenarioError::output(&js, e.into()))?;
+    std::fs::write(&js, text + "\n").map_err(|e| ScenarioError::output(&js, e))?;
     // Plots last: if they fail, the data is already on disk.
-    let plots =
-        write_plots(dir, &out.trace, &built.scenario.name).map_err(ScenarioError::Output)?;
+    let plots = write_plots(dir, &out.trace, &built.scenario.name)?;
     let mut paths = vec![csv, js];
     paths.extend(plots);
     if let Some(c) = &out.trace.contact {
@@ -275,9 +274,7 @@ pub fn write_outputs(
             ),
         ];
         let title = format!("{}: contact", built.scenario.name);
-        paths.extend(
-            write_figure(dir, "contact", &title, &panels, 1).map_err(ScenarioError::Output)?,
-        );
+        paths.extend(write_figure(dir, "contact", &title, &panels, 1)?);
     }
     Ok(paths)
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use flexjoint_scenario::{build, run, write_outputs, Scenario, ScenarioError};
+use flexjoint_scenario::{build, run, write_outputs, Scenario};
 
 fn scenario_path(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -127,12 +127,12 @@ fn trace_header_names_quantity_joint_and_unit() {
 fn input_error(text: &str, overrides: &[&str]) -> String {
     let o: Vec<String> = overrides.iter().map(|s| (*s).to_owned()).collect();
     match Scenario::from_toml_str(text, "bad.toml", &o) {
-        Err(ScenarioError::Input(m)) => m,
+        Err(e) if e.is_input() => e.to_string(),
         Err(other) => panic!("unexpected error kind {other:?}"),
         Ok(s) => {
             let dir = scenario_path("");
             match build(s, &dir, "bad.toml") {
-                Err(ScenarioError::Input(m)) => m,
+                Err(e) if e.is_input() => e.to_string(),
                 Err(other) => panic!("unexpected error kind {other:?}"),
                 Ok(_) => panic!("accepted bad input"),
             }

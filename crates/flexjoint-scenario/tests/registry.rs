@@ -75,9 +75,10 @@ fn a_registered_kind_runs_from_scenario_text() {
 #[test]
 fn the_builtin_registry_names_the_unknown_kind_and_the_known_ones() {
     let s = Scenario::from_toml_str(TEXT, "hold.toml", &[]).unwrap();
-    let Err(ScenarioError::Input(m)) = build(s, &dir(), "hold.toml") else {
+    let Err(e @ ScenarioError::UnknownKind { .. }) = build(s, &dir(), "hold.toml") else {
         panic!("an unknown kind was accepted");
     };
+    let m = e.to_string();
     assert!(!m.contains('\n'), "{m}");
     for needle in ["hold.toml", "controller.kind", "'hold'", "adaptive", "pd"] {
         assert!(m.contains(needle), "{m:?} lacks {needle:?}");
@@ -91,17 +92,19 @@ fn a_registered_kinds_bad_settings_name_the_line_and_the_value() {
         "torque = [0.0, 0.0, 0.01]\ngain = 3",
     );
     let s = Scenario::from_toml_str(&text, "hold.toml", &[]).unwrap();
-    let Err(ScenarioError::Input(m)) = registry().build(s, &dir(), "hold.toml") else {
+    let Err(e @ ScenarioError::Settings { .. }) = registry().build(s, &dir(), "hold.toml") else {
         panic!("an unknown key was accepted");
     };
+    let m = e.to_string();
     for needle in ["hold.toml", "line 5", "[controller]", "gain"] {
         assert!(m.contains(needle), "{m:?} lacks {needle:?}");
     }
     let text = TEXT.replace("[0.0, 0.0, 0.01]", "[0.0, 0.01]");
     let s = Scenario::from_toml_str(&text, "hold.toml", &[]).unwrap();
-    let Err(ScenarioError::Input(m)) = registry().build(s, &dir(), "hold.toml") else {
+    let Err(e @ ScenarioError::Invalid { .. }) = registry().build(s, &dir(), "hold.toml") else {
         panic!("a list of the wrong length was accepted");
     };
+    let m = e.to_string();
     assert!(
         m.contains("controller.torque") && m.contains("got 2"),
         "{m}"

@@ -57,7 +57,7 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::per_joint::PerJoint;
-use crate::ScenarioError;
+use crate::{InFile, ScenarioError};
 
 mod controllers;
 mod observers;
@@ -98,10 +98,13 @@ impl ComponentConfig {
     /// are the table's keys).
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] if `settings` does not serialise to a table.
+    /// [`ScenarioError::Serialize`] if `settings` does not serialise to a
+    /// table.
     pub fn new(kind: &str, settings: &impl Serialize) -> Result<Self, ScenarioError> {
-        let settings = toml::Table::try_from(settings)
-            .map_err(|e| ScenarioError::Input(format!("{kind}: {e}")))?;
+        let settings = toml::Table::try_from(settings).map_err(|e| ScenarioError::Serialize {
+            what: kind.to_owned(),
+            source: Box::new(e),
+        })?;
         Ok(Self {
             kind: kind.to_owned(),
             settings,
@@ -138,16 +141,10 @@ impl ComponentConfig {
     /// Reads the settings as the typed configuration of one kind.
     ///
     /// # Errors
-    /// The serde message (unknown key, wrong type, missing key).
-    pub fn settings_as<T: DeserializeOwned>(&self) -> Result<T, String> {
-        toml::Value::Table(self.settings.clone())
-            .try_into()
-            .map_err(|e: toml::de::Error| one_line(e.message()))
+    /// The deserialiser's error (unknown key, wrong type, missing key).
+    pub fn settings_as<T: DeserializeOwned>(&self) -> Result<T, toml::de::Error> {
+        settings_of(&self.settings)
     }
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 impl Serialize for ComponentConfig {
@@ -213,22 +210,23 @@ impl BuildContext<'_> {
         format!("{}.{name}", self.table)
     }
 
-    /// An input error naming the scenario: `"<source>: <msg>"`.
+    /// An invalid setting `name` of this table ([`ScenarioError::Invalid`]
+    /// with the key [`BuildContext::key`]), displayed as
+    /// `"<source>: <table>.<name>: <message>"`.
     #[must_use]
-    pub fn error(&self, msg: impl fmt::Display) -> ScenarioError {
-        ScenarioError::Input(format!("{}: {msg}", self.source))
+    pub fn invalid(&self, name: &str, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::invalid(self.source, self.key(name), message)
     }
 
     /// A per-joint value expanded to one finite number per joint.
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] naming the key for a list of the wrong
+    /// [`ScenarioError::Invalid`] naming the key for a list of the wrong
     /// length or a value that is not finite.
     pub fn per_joint(&self, v: &PerJoint, name: &str) -> Result<DVector<f64>, ScenarioError> {
-        let key = self.key(name);
         let x = self.per_joint_unchecked(v, name)?;
         if let Some(bad) = x.iter().find(|x| !x.is_finite()) {
-            return Err(self.error(format_args!("{key}: {bad} is not a finite number")));
+            return Err(self.invalid(name, format!("{bad} is not a finite number")));
         }
         Ok(x)
     }
@@ -237,7 +235,8 @@ impl BuildContext<'_> {
     /// component's constructor to validate.
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] naming the key for a list of the wrong length.
+    /// [`ScenarioError::Invalid`] naming the key for a list of the wrong
+    /// length.
     pub fn per_joint_unchecked(
         &self,
         v: &PerJoint,
@@ -245,13 +244,17 @@ impl BuildContext<'_> {
     ) -> Result<DVector<f64>, ScenarioError> {
         v.expand(&self.key(name), self.dof())
             .map(DVector::from_vec)
-            .map_err(|m| self.error(m))
+            .in_file(self.source)
     }
 
-    /// Converts a component constructor's error into an input error naming
-    /// the scenario.
+    /// Converts a component constructor's error into a
+    /// [`ScenarioError::Component`] naming the scenario.
     pub fn component_error(&self) -> impl Fn(flexjoint_core::Error) -> ScenarioError + '_ {
-        move |e| self.error(e)
+        move |source| ScenarioError::Component {
+            file: self.source.to_owned(),
+            key: None,
+            source,
+        }
     }
 }
 
@@ -296,8 +299,8 @@ pub trait ControllerKind: fmt::Debug + Send + Sync + 'static {
     /// Builds the controller on the controller's model `ctx.model_robot`.
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] naming the key and value of an invalid
-    /// setting.
+    /// [`ScenarioError::Invalid`] (or [`ScenarioError::Component`]) naming
+    /// the key and value of an invalid setting.
     fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError>;
 
     /// True for feed-forward only controllers (no feedback), whose
@@ -331,8 +334,8 @@ pub trait ObserverKind: fmt::Debug + Send + Sync + 'static {
     /// feedback (no observer).
     ///
     /// # Errors
-    /// [`ScenarioError::Input`] naming the key and value of an invalid
-    /// setting.
+    /// [`ScenarioError::Invalid`] (or [`ScenarioError::Component`]) naming
+    /// the key and value of an invalid setting.
     fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError>;
 
     /// The observer as a model-based state observer on `ctx.model_robot`,
@@ -496,26 +499,24 @@ pub type ResolvedController = Resolved<dyn ControllerKind>;
 /// A resolved `[observer]` table.
 pub type ResolvedObserver = Resolved<dyn ObserverKind>;
 
-type Parse<K> = fn(&str, &toml::Table) -> Result<Resolved<K>, String>;
+type Parse<K> = fn(&str, &toml::Table) -> Result<Resolved<K>, toml::de::Error>;
 
-fn parse_controller<C>(name: &str, t: &toml::Table) -> Result<ResolvedController, String>
+fn parse_controller<C>(name: &str, t: &toml::Table) -> Result<ResolvedController, toml::de::Error>
 where
     C: ControllerKind + Serialize + DeserializeOwned + Clone,
 {
     Ok(Resolved::controller(name, settings_of::<C>(t)?))
 }
 
-fn parse_observer<C>(name: &str, t: &toml::Table) -> Result<ResolvedObserver, String>
+fn parse_observer<C>(name: &str, t: &toml::Table) -> Result<ResolvedObserver, toml::de::Error>
 where
     C: ObserverKind + Serialize + DeserializeOwned + Clone,
 {
     Ok(Resolved::observer(name, settings_of::<C>(t)?))
 }
 
-fn settings_of<C: DeserializeOwned>(t: &toml::Table) -> Result<C, String> {
-    toml::Value::Table(t.clone())
-        .try_into()
-        .map_err(|e: toml::de::Error| one_line(e.message()))
+fn settings_of<C: DeserializeOwned>(t: &toml::Table) -> Result<C, toml::de::Error> {
+    toml::Value::Table(t.clone()).try_into()
 }
 
 /// The component kinds a scenario may name, by their `kind` strings.
@@ -593,8 +594,9 @@ impl Registry {
     /// Resolves a `[controller]` table.
     ///
     /// # Errors
-    /// [`ScenarioError::Input`]: `"<source>: controller.kind: unknown
-    /// controller kind 'x' (known: …)"`, or the settings' serde message.
+    /// [`ScenarioError::UnknownKind`]: `"<source>: controller.kind: unknown
+    /// controller kind 'x' (known: …)"`, or [`ScenarioError::Settings`]
+    /// with the settings' serde message.
     pub fn controller(
         &self,
         c: &ComponentConfig,
@@ -622,19 +624,20 @@ fn resolve<K: ?Sized>(
     c: &ComponentConfig,
     source: &str,
 ) -> Result<Resolved<K>, ScenarioError> {
-    let parse = table.get(&c.kind).ok_or_else(|| {
-        let known: Vec<&str> = table.keys().map(String::as_str).collect();
-        ScenarioError::Input(format!(
-            "{source}: {what}.kind: unknown {what} kind '{}' (known: {})",
-            c.kind,
-            known.join(", ")
-        ))
-    })?;
-    parse(&c.kind, &c.settings).map_err(|m| {
-        ScenarioError::Input(match &c.origin {
-            Some(at) => format!("{source}: {at}: {m}"),
-            None => format!("{source}: {what} (kind = \"{}\"): {m}", c.kind),
-        })
+    let parse = table
+        .get(&c.kind)
+        .ok_or_else(|| ScenarioError::UnknownKind {
+            file: source.to_owned(),
+            table: what.to_owned(),
+            kind: c.kind.clone(),
+            known: table.keys().cloned().collect(),
+        })?;
+    parse(&c.kind, &c.settings).map_err(|e| ScenarioError::Settings {
+        file: source.to_owned(),
+        table: what.to_owned(),
+        kind: c.kind.clone(),
+        origin: c.origin.clone(),
+        source: Box::new(e),
     })
 }
 
@@ -661,5 +664,56 @@ mod tests {
             "{at:?} {:?}",
             d.controller.span
         );
+    }
+
+    #[test]
+    fn an_unknown_kind_and_bad_settings_are_reported_with_their_fields() {
+        let r = Registry::builtin();
+        let e = r
+            .controller(&ComponentConfig::of_kind("nope"), "s.toml")
+            .unwrap_err();
+        assert!(e.is_input());
+        match &e {
+            ScenarioError::UnknownKind {
+                file,
+                table,
+                kind,
+                known,
+            } => {
+                assert_eq!(
+                    (file.as_str(), table.as_str(), kind.as_str()),
+                    ("s.toml", "controller", "nope")
+                );
+                assert!(known.iter().any(|k| k == "pd"), "{known:?}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let text = "a = 1\n\n[controller]\nkind = \"pd\"\nkp = 1\nkd = 1\ngain = 3\n";
+        let mut d: Doc = toml::from_str(text).unwrap();
+        d.controller.locate_in(text);
+        let e = r.controller(&d.controller, "s.toml").unwrap_err();
+        match &e {
+            ScenarioError::Settings {
+                table,
+                kind,
+                origin: Some(at),
+                source,
+                ..
+            } => {
+                assert_eq!((table.as_str(), kind.as_str()), ("controller", "pd"));
+                assert!(at.contains("line 3"), "{at}");
+                assert!(source.message().contains("gain"), "{source}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let m = e.to_string();
+        assert!(m.starts_with("s.toml: line 3") && !m.contains('\n'), "{m}");
+        // without a location, the table and kind name the place
+        let c = ComponentConfig {
+            origin: None,
+            ..d.controller
+        };
+        let m = r.controller(&c, "s.toml").unwrap_err().to_string();
+        assert!(m.starts_with("s.toml: controller (kind = \"pd\"): "), "{m}");
     }
 }

@@ -103,18 +103,22 @@ impl ControllerKind for AdaptiveConfig {
             GammaConfig::Scalar(g) => DMatrix::identity(p, p) * *g,
             GammaConfig::Diagonal(d) => {
                 if d.len() != p {
-                    return Err(ctx.error(format!(
-                        "controller.gamma: expected {p} values (one per base parameter), got {}",
-                        d.len()
-                    )));
+                    return Err(ctx.invalid(
+                        "gamma",
+                        format!(
+                            "expected {p} values (one per base parameter), got {}",
+                            d.len()
+                        ),
+                    ));
                 }
                 DMatrix::from_diagonal(&DVector::from_vec(d.clone()))
             }
             GammaConfig::Full(rows) => {
                 if rows.len() != p || rows.iter().any(|r| r.len() != p) {
-                    return Err(ctx.error(format!(
-                        "controller.gamma: expected a {p} × {p} matrix (one row per base parameter)"
-                    )));
+                    return Err(ctx.invalid(
+                        "gamma",
+                        format!("expected a {p} × {p} matrix (one row per base parameter)"),
+                    ));
                 }
                 DMatrix::from_fn(p, p, |i, j| rows[i][j])
             }

@@ -74,9 +74,11 @@ impl ControllerKind for ExactConfig {
                     .transpose()?,
             },
             _ => {
-                let msg =
-                    "controller: give either omega or all of k0, k1, k2, k3 for kind = \"exact\"";
-                return Err(ctx.error(msg));
+                return Err(ScenarioError::invalid(
+                    ctx.source,
+                    ctx.table,
+                    "give either omega or all of k0, k1, k2, k3 for kind = \"exact\"",
+                ));
             }
         };
         let options = ExactOptions {

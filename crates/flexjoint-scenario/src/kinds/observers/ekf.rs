@@ -67,11 +67,9 @@ impl ObserverKind for EkfConfig {
             EkfNoise::encoder_std(sensors.motor_resolution(), cfg_s.motor.noise_std),
         );
         let fixed = |v: &Option<Vec<f64>>, name: &str, len: usize| match v {
-            Some(v) if v.len() != len => Err(ctx.error(format_args!(
-                "{}: expected {len} values, got {}",
-                ctx.key(name),
-                v.len()
-            ))),
+            Some(v) if v.len() != len => {
+                Err(ctx.invalid(name, format!("expected {len} values, got {}", v.len())))
+            }
             other => Ok(other.clone()),
         };
         if let Some(v) = fixed(&self.q, "q", 3)? {

@@ -46,13 +46,8 @@ impl ObserverKind for LuenbergerConfig {
         ctx: &BuildContext<'_>,
     ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
         let pair = |v: &Vec<f64>, name: &str| -> Result<[f64; 2], ScenarioError> {
-            <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
-                ctx.error(format_args!(
-                    "{}: expected 2 poles (1/s), got {}",
-                    ctx.key(name),
-                    v.len()
-                ))
-            })
+            <[f64; 2]>::try_from(v.as_slice())
+                .map_err(|_| ctx.invalid(name, format!("expected 2 poles (1/s), got {}", v.len())))
         };
         let poles = LuenbergerPoles {
             link: pair(&self.link_poles, "link_poles")?,
