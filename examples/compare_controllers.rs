@@ -9,26 +9,18 @@
 
 use std::path::Path;
 
-use flexjoint::scenario::{compare_controllers, markdown};
+use flexjoint::scenario::{compare_controllers, markdown, COMPARED_LAWS, STIFFNESS_SCALES};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/rcmm/scenarios");
-    let rows = compare_controllers(
-        &dir,
-        &["adaptive", "pd", "singular_perturbation", "exact"],
-        &[("K", 1.0), ("K/10", 0.1), ("10 K", 10.0)],
-        &[],
-        &mut |what| eprintln!("ran {what}"),
-    )?;
+    let (laws, scales) = (&COMPARED_LAWS, &STIFFNESS_SCALES);
+    let rows = compare_controllers(&dir, laws, scales, &[], &mut |w| eprintln!("ran {w}"))?;
     println!("With the drives' torque limits of the scenarios (5, 1, 0.5 N·m):\n");
     print!("{}", markdown(&rows));
-    let unlimited = compare_controllers(
-        &dir,
-        &["adaptive", "pd", "singular_perturbation", "exact"],
-        &[("K", 1.0), ("K/10", 0.1), ("10 K", 10.0)],
-        &["actuators.max_torque=1e6".to_owned()],
-        &mut |what| eprintln!("ran {what} without torque limits"),
-    )?;
+    let unlimited = ["actuators.max_torque=1e6".to_owned()];
+    let unlimited = compare_controllers(&dir, laws, scales, &unlimited, &mut |w| {
+        eprintln!("ran {w} without torque limits");
+    })?;
     println!("\nWithout torque limits (the laws alone; the peak-torque column shows what they ask for):\n");
     print!("{}", markdown(&unlimited));
     Ok(())

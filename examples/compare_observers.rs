@@ -284,72 +284,45 @@ fn table(title: &str, rows: &[Row], dq: &DVector<f64>, dqd: &DVector<f64>, rms_s
 }
 
 fn configs() -> Vec<(&'static str, ResolvedObserver, bool)> {
-    let none = EstimateOffset::default;
+    let ehgo = |epsilon| EhgoConfig {
+        epsilon: PerJoint::All(epsilon),
+        ..EhgoConfig::default()
+    };
+    let poles = vec![-1.0 / 0.06, -2.0 / 0.06];
+    let luenberger = LuenbergerConfig {
+        link_poles: poles.clone(),
+        motor_poles: poles,
+        initial_error: EstimateOffset::default(),
+    };
+    let ekf = EkfConfig {
+        q: None,
+        r: None,
+        // told about the imposed initial position error
+        p0: Some(vec![0.01, 0.5, 0.5, 0.01]),
+        disturbance: true,
+        initial_error: EstimateOffset::default(),
+    };
+    let paper = "EHGO, paper gains (ε = 0.06, α = (3, 2), β = (6, 11, 6))";
     vec![
-        (
-            "EHGO, paper gains (ε = 0.06, α = (3, 2), β = (6, 11, 6))",
-            ResolvedObserver::observer(
-                "ehgo",
-                EhgoConfig {
-                    epsilon: PerJoint::All(0.06),
-                    alpha: vec![3.0, 2.0],
-                    beta: vec![6.0, 11.0, 6.0],
-                    initial_error: none(),
-                },
-            ),
-            true,
-        ),
+        (paper, ResolvedObserver::observer("ehgo", ehgo(0.06)), true),
         (
             "EHGO, ε = 0.02",
-            ResolvedObserver::observer(
-                "ehgo",
-                EhgoConfig {
-                    epsilon: PerJoint::All(0.02),
-                    alpha: vec![3.0, 2.0],
-                    beta: vec![6.0, 11.0, 6.0],
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("ehgo", ehgo(0.02)),
             true,
         ),
         (
             "HGO (ε = 0.06, α = (3, 2), β = (6, 11))",
-            ResolvedObserver::observer(
-                "hgo",
-                HgoConfig {
-                    epsilon: PerJoint::All(0.06),
-                    alpha: vec![3.0, 2.0],
-                    beta: vec![6.0, 11.0],
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("hgo", HgoConfig::default()),
             false,
         ),
         (
             "Luenberger (poles −16.7, −33.3 1/s)",
-            ResolvedObserver::observer(
-                "luenberger",
-                LuenbergerConfig {
-                    link_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
-                    motor_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("luenberger", luenberger),
             false,
         ),
         (
             "EKF (default noise, with σ; P0 position 0.01 rad)",
-            ResolvedObserver::observer(
-                "ekf",
-                EkfConfig {
-                    q: None,
-                    r: None,
-                    // told about the imposed initial position error
-                    p0: Some(vec![0.01, 0.5, 0.5, 0.01]),
-                    disturbance: true,
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("ekf", ekf),
             true,
         ),
     ]

@@ -19,7 +19,7 @@
 
 use std::path::Path;
 
-use flexjoint::core::{ControlInput, Controller};
+use flexjoint::core::{ControlInput, Controller, Error};
 use flexjoint::model::{gravity, Data, Robot};
 use flexjoint::nalgebra::DVector;
 use flexjoint::scenario::{
@@ -60,18 +60,15 @@ impl ControllerKind for WindingPdSettings {
 
 impl Controller for WindingPd {
     fn dof(&self) -> usize {
-        self.robot.model.dof()
+        self.kp.len()
     }
 
     fn reset(&mut self) {}
 
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
-        let r = input.reference;
-        let e = input.estimate;
-        let Ok(g) = gravity(&self.robot.model, &mut self.data, &r.q) else {
-            tau.fill(f64::NAN); // the loop stops with a clear divergence report
-            return;
-        };
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
+        let (r, e) = (input.reference, input.estimate);
+        // a failure stops the loop with the time and this error
+        let g = gravity(&self.robot.model, &mut self.data, &r.q)?;
         for (i, j) in self.robot.joints.iter().enumerate() {
             let n = j.gear_ratio;
             // θ_d = N (q_d + K⁻¹ G(q_d)), N q_d for a rigid joint
@@ -80,6 +77,7 @@ impl Controller for WindingPd {
                 + self.kd[i] * (n * r.qd[i] - e.thetad[i])
                 + g[i] / n;
         }
+        Ok(())
     }
 }
 

@@ -25,7 +25,10 @@
 
 use std::path::Path;
 
-use flexjoint::scenario::{build, compare_controllers, markdown, run, write_outputs, Scenario};
+use flexjoint::scenario::{
+    build, compare_controllers, markdown, run, write_outputs, Scenario, COMPARED_LAWS,
+    STIFFNESS_SCALES,
+};
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
@@ -149,13 +152,8 @@ fn main() -> Result<()> {
         let line = run_to(&dir.join(file), &out.join(sub))?;
         println!("{line}\n  -> {}", out.join(sub).display());
     }
-    let rows = compare_controllers(
-        &dir,
-        &["adaptive", "pd", "singular_perturbation", "exact"],
-        &[("K", 1.0), ("K/10", 0.1), ("10 K", 10.0)],
-        &[],
-        &mut |what| eprintln!("ran {what}"),
-    )?;
+    let (laws, scales) = (&COMPARED_LAWS, &STIFFNESS_SCALES);
+    let rows = compare_controllers(&dir, laws, scales, &[], &mut |w| eprintln!("ran {w}"))?;
     let table = markdown(&rows);
     std::fs::create_dir_all(out)?;
     std::fs::write(out.join("comparison.md"), &table)?;

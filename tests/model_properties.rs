@@ -24,9 +24,8 @@ mod common;
 use common::{assert_close_mat, assert_close_vec, is_spd, mdot_fd};
 use flexjoint::model::spatial::{rpy_matrix, RigidInertia};
 use flexjoint::model::{
-    base_regressor, coriolis_matrix, crba, gravity, regressor, regressor_products,
-    regressor_products_and_gravity, rnea, BaseParameters, Body, Data, JointKind, JointLimits,
-    Model, SplitMix64,
+    base_regressor, coriolis_matrix, crba, gravity, regressor, regressor_products, rnea,
+    BaseParameters, Body, Data, GravityTerm, JointKind, JointLimits, Model, SplitMix64,
 };
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use proptest::prelude::*;
@@ -307,9 +306,11 @@ proptest! {
         let r = DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0));
         let y = regressor(&model, &mut data, &q, &v, &vr, &ar).unwrap().clone();
         let mut yt_r = DVector::zeros(10 * n);
-        let y_pi = regressor_products(&model, &mut data, &q, &v, &vr, &ar, &pi, &r, &mut yt_r)
-            .unwrap()
-            .clone();
+        let y_pi = regressor_products(
+            &model, &mut data, &q, &v, &vr, &ar, &pi, &r, &mut yt_r, GravityTerm::InRegressor,
+        )
+        .unwrap()
+        .clone();
         let scale = y.norm() * (pi.norm() + r.norm());
         assert_close_vec("Y π", &y_pi, &(&y * &pi), EXACT_TOL, scale);
         assert_close_vec("Yᵀ r", &yt_r, &(y.transpose() * &r), EXACT_TOL, scale);
@@ -319,12 +320,14 @@ proptest! {
         free.set_gravity(Vector3::zeros());
         let ys = regressor(&free, &mut data, &q, &v, &vr, &ar).unwrap().clone();
         let g = gravity(&model, &mut data, &q).unwrap().clone();
-        let (ys_pi, g2) = regressor_products_and_gravity(
-            &model, &mut data, &q, &v, &vr, &ar, &pi, &r, &mut yt_r,
+        let ys_pi = regressor_products(
+            &model, &mut data, &q, &v, &vr, &ar, &pi, &r, &mut yt_r, GravityTerm::Separate,
         )
-        .unwrap();
+        .unwrap()
+        .clone();
+        let g2 = data.gravity();
         let scale = ys.norm() * (pi.norm() + r.norm()) + g.norm();
-        assert_close_vec("Y_s π", ys_pi, &(&ys * &pi), EXACT_TOL, scale);
+        assert_close_vec("Y_s π", &ys_pi, &(&ys * &pi), EXACT_TOL, scale);
         assert_close_vec("G", g2, &g, EXACT_TOL, scale);
         assert_close_vec("Y_sᵀ r", &yt_r, &(ys.transpose() * &r), EXACT_TOL, scale);
     }

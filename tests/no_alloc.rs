@@ -12,7 +12,8 @@ mod common;
 use common::{inertial, joint, link, robot};
 use flexjoint::model::{
     base_regressor, coriolis_matrix, crba, forward_kinematics, gravity, kinetic_energy,
-    potential_energy, regressor, regressor_products, rnea, BaseParameters, Data, Model, SplitMix64,
+    potential_energy, regressor, regressor_products, rnea, BaseParameters, Data, GravityTerm,
+    Model, SplitMix64,
 };
 use flexjoint_testkit::allocations_during as allocations;
 use nalgebra::DVector;
@@ -206,9 +207,11 @@ fn check_model(model: &Model) {
             (
                 "regressor_products",
                 allocations(|| {
-                    sink +=
-                        regressor_products(model, &mut data, &q, &v, &vr, &a, &pi, &vr, &mut yt_r)
-                            .unwrap()[0]
+                    let term = GravityTerm::InRegressor;
+                    sink += regressor_products(
+                        model, &mut data, &q, &v, &vr, &a, &pi, &vr, &mut yt_r, term,
+                    )
+                    .unwrap()[0]
                 }),
             ),
             (

@@ -1,7 +1,7 @@
 //! `flexjoint bench`: wall-clock cost of the dynamics algorithms.
 //!
 //! For each algorithm, `samples` random states are drawn (reproducibly,
-//! [`SplitMix64`] with a fixed seed); for each state a batch of calls is
+//! [`RandomStates`] with a fixed seed); for each state a batch of calls is
 //! timed with [`Instant`] and divided by the batch size; the reported figure
 //! is the median over the batches. The batch size is chosen per algorithm
 //! so that one batch takes about [`TARGET_BATCH`] (10 to 1000 calls), which
@@ -9,13 +9,11 @@
 //! `samples × TARGET_BATCH` per algorithm (0.2 s for the default 1000
 //! samples) unless a single call is slower than `TARGET_BATCH / 10`.
 
-use std::f64::consts::PI;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use flexjoint_model::{coriolis_matrix, crba, regressor, rnea, Data, JointKind, Model, SplitMix64};
-use nalgebra::DVector;
+use flexjoint_model::{coriolis_matrix, crba, regressor, rnea, Data, RandomStates};
 use serde::Serialize;
 
 use crate::args::{load_robot, parse_count};
@@ -109,56 +107,6 @@ pub struct BenchReport {
     pub details: Details,
 }
 
-/// Random states: positions inside the joint limits (or in [−π, π] rad,
-/// [−0.5, 0.5] m where a limit is infinite), velocities and accelerations in
-/// [−2, 2].
-struct States {
-    q: Vec<DVector<f64>>,
-    v: Vec<DVector<f64>>,
-    a: Vec<DVector<f64>>,
-    vr: Vec<DVector<f64>>,
-}
-
-impl States {
-    fn new(model: &Model, samples: usize) -> Self {
-        let mut rng = SplitMix64(SEED);
-        let n = model.dof();
-        let mut s = Self {
-            q: Vec::with_capacity(samples),
-            v: Vec::with_capacity(samples),
-            a: Vec::with_capacity(samples),
-            vr: Vec::with_capacity(samples),
-        };
-        for _ in 0..samples {
-            let q = DVector::from_iterator(
-                n,
-                model.bodies().iter().map(|b| {
-                    let (lo, hi) = match b.kind {
-                        JointKind::Revolute => (-PI, PI),
-                        JointKind::Prismatic => (-0.5, 0.5),
-                    };
-                    let lo = if b.limits.lower.is_finite() {
-                        b.limits.lower
-                    } else {
-                        lo
-                    };
-                    let hi = if b.limits.upper.is_finite() {
-                        b.limits.upper
-                    } else {
-                        hi
-                    };
-                    rng.uniform(lo, hi)
-                }),
-            );
-            s.q.push(q);
-            s.v.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
-            s.a.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
-            s.vr.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
-        }
-        s
-    }
-}
-
 /// Times `call(state)` over `samples` states, see the module documentation.
 fn measure(samples: usize, mut call: impl FnMut(usize)) -> Timing {
     // warm up and estimate the cost of one call
@@ -208,7 +156,7 @@ pub fn compute(args: &BenchArgs) -> Result<BenchReport, CliError> {
     };
     let robot = load_robot(robot_path)?;
     let model = &robot.model;
-    let st = States::new(model, samples);
+    let st = RandomStates::new(model, samples, SEED);
     let mut data = Data::new(model);
 
     // one checked call each, so that the timed loops can ignore the results

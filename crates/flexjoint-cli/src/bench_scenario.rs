@@ -125,7 +125,8 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
         let s2 = Instant::now();
         built
             .controller
-            .compute(&ControlInput::new(t, dt, &r, est, &y), &mut tau);
+            .compute(&ControlInput::new(t, dt, &r, est, &y), &mut tau)
+            .map_err(|e| CliError::Runtime(format!("{}: t = {t} s: {e}", path.display())))?;
         let s3 = Instant::now();
         built.actuators.apply(&xs.thetad, &mut tau);
         let s4 = Instant::now();

@@ -1,10 +1,9 @@
 //! The paper's adaptive law, eqs. (7)–(8), written out with its
 //! feed-forward terms, on the base inertial parameters.
 
-use flexjoint_core::{ControlInput, Controller, Error, JointParams, ReferenceSample};
+use flexjoint_core::{ControlInput, Controller, Error, ReferenceSample};
 use flexjoint_model::{
-    base_regressor, regressor_products, regressor_products_and_gravity, BaseParameters, Data,
-    Model, Robot,
+    base_regressor, regressor_products, BaseParameters, Data, GravityTerm, Model, Robot,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
@@ -379,18 +378,6 @@ impl AdaptiveController {
         &self.robot
     }
 
-    /// The controller's model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.robot.model
-    }
-
-    /// The controller's joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.robot.joints
-    }
-
     /// The gains.
     #[must_use]
     pub fn gains(&self) -> &AdaptiveGains {
@@ -490,7 +477,7 @@ impl AdaptiveController {
         Ok(y * beta)
     }
 
-    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {
+    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         let n = self.robot.model.dof();
         let est = input.estimate;
         let rf = input.reference;
@@ -522,35 +509,30 @@ impl AdaptiveController {
             }
         }
         let grav = self.options.gravity_feedforward && !self.options.adapt_gravity;
-        if grav {
-            let (y_pi, g) = regressor_products_and_gravity(
-                &self.robot.model,
-                &mut self.data,
-                q,
-                qd,
-                &self.qr_d,
-                &self.qr_dd,
-                &self.pi_std,
-                &self.r,
-                &mut self.yt_r_std,
-            )
-            .ok()?;
-            self.y_pi.copy_from(y_pi);
-            self.g_ff.copy_from(g);
+        let (model, data, term) = if grav {
+            (&self.robot.model, &mut self.data, GravityTerm::Separate)
         } else {
-            let y_pi = regressor_products(
+            (
                 &self.model_reg,
                 &mut self.data_reg,
-                q,
-                qd,
-                &self.qr_d,
-                &self.qr_dd,
-                &self.pi_std,
-                &self.r,
-                &mut self.yt_r_std,
+                GravityTerm::InRegressor,
             )
-            .ok()?;
-            self.y_pi.copy_from(y_pi);
+        };
+        let y_pi = regressor_products(
+            model,
+            data,
+            q,
+            qd,
+            &self.qr_d,
+            &self.qr_dd,
+            &self.pi_std,
+            &self.r,
+            &mut self.yt_r_std,
+            term,
+        )?;
+        self.y_pi.copy_from(y_pi);
+        if grav {
+            self.g_ff.copy_from(data.gravity());
         }
         {
             let (yt_r, yt_r_std) = (self.yt_r.as_mut_slice(), self.yt_r_std.as_slice());
@@ -583,8 +565,7 @@ impl AdaptiveController {
                     &rf.q3,
                     &rf.q4,
                 ),
-            }
-            .ok()?;
+            }?;
         }
         let (d1, d2) = match self.options.winding_derivatives {
             WindingDerivatives::SampleGrid => (self.sampled.first(), self.sampled.second()),
@@ -666,7 +647,7 @@ impl AdaptiveController {
             let p = pi_hat[k] - input.dt * g[k];
             pi_hat[k] = p.clamp(lower[k], upper[k]);
         }
-        Some(())
+        Ok(())
     }
 }
 
@@ -782,16 +763,14 @@ impl Controller for AdaptiveController {
         self.sampled.reset();
     }
 
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
-        if self.step(input, tau).is_none() {
-            tau.fill(f64::NAN);
-        }
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
+        self.step(input, tau)
     }
 }
 
 impl AdaptiveController {
     /// The documented design conditions of the adaptive law per elastic
-    /// joint of `model`/`joints` over the workspace (docs/controllers.md),
+    /// joint of `robot` over the workspace (docs/controllers.md),
     /// from the per-joint gains `lambda`, `kd`, `kv`: the slow bandwidth
     /// `ω_s = max(λ, K_d/(M_ii + N² J))` (with the smallest `M_ii`) against
     /// `ω_f/5`, and, for the flexible form, the boundary-layer damping ratio
@@ -801,8 +780,7 @@ impl AdaptiveController {
     /// to change when a condition fails.
     #[must_use]
     pub fn design_conditions_of(
-        model: &Model,
-        joints: &[JointParams],
+        robot: &Robot,
         lambda: &[f64],
         kd: &[f64],
         kv: &[f64],
@@ -811,7 +789,7 @@ impl AdaptiveController {
     ) -> Vec<Finding> {
         let slow_keys = format!("{} / {}", ctx.key("lambda"), ctx.key("kd"));
         let layer = form != AdaptiveForm::Rigid;
-        time_scale_conditions(model, joints, ctx, &slow_keys, layer, |i, j, m_lo| {
+        time_scale_conditions(robot, ctx, &slow_keys, layer, |i, j, m_lo| {
             let kd_bw = kd[i] / (m_lo + j.reflected_inertia());
             SlowLoop {
                 ws: lambda[i].max(kd_bw),
@@ -832,8 +810,7 @@ impl DesignConditions for AdaptiveController {
     /// model, joints, gains and form.
     fn design_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
         Self::design_conditions_of(
-            self.model(),
-            self.joints(),
+            &self.robot,
             self.gains.lambda.as_slice(),
             self.gains.kd.as_slice(),
             self.gains.kv.as_slice(),

@@ -1,8 +1,8 @@
 //! Exact tracking on the flexible-joint model by static feedback
 //! linearisation (Spong 1987).
 
-use flexjoint_core::{ControlInput, Controller, Error, JointParams};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
+use flexjoint_core::{ControlInput, Controller, Error};
+use flexjoint_model::{mass_matrix_and_bias, Data, Robot};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -49,29 +49,27 @@ impl ExactGains {
     /// `k3 = 4ω, k2 = 6ω², k1 = 4ω³, k0 = ω⁴`.
     #[must_use]
     pub fn from_omega(omega: &DVector<f64>) -> Self {
-        let g: Vec<Vec<f64>> = omega.iter().map(|w| binomial_gains(*w, 4)).collect();
-        let col = |k: usize| DVector::from_iterator(g.len(), g.iter().map(|c| c[k]));
-        Self {
-            k3: col(0),
-            k2: col(1),
-            k1: col(2),
-            k0: col(3),
-            ki: None,
-        }
+        Self::binomial(omega, 4)
     }
 
     /// With integral action, all five poles at `−ω_i`: `(s + ω)⁵`, i.e.
     /// `k3 = 5ω, k2 = 10ω², k1 = 10ω³, k0 = 5ω⁴, ki = ω⁵`.
     #[must_use]
     pub fn with_integral_from_omega(omega: &DVector<f64>) -> Self {
-        let g: Vec<Vec<f64>> = omega.iter().map(|w| binomial_gains(*w, 5)).collect();
+        Self::binomial(omega, 5)
+    }
+
+    /// The coefficients of `(s + ω_i)^order` per joint, `order` 4 or 5
+    /// (the fifth is the integral gain).
+    fn binomial(omega: &DVector<f64>, order: usize) -> Self {
+        let g: Vec<Vec<f64>> = omega.iter().map(|w| binomial_gains(*w, order)).collect();
         let col = |k: usize| DVector::from_iterator(g.len(), g.iter().map(|c| c[k]));
         Self {
             k3: col(0),
             k2: col(1),
             k1: col(2),
             k0: col(3),
-            ki: Some(col(4)),
+            ki: (order == 5).then(|| col(4)),
         }
     }
 
@@ -283,18 +281,6 @@ impl ExactTracking {
         &self.robot
     }
 
-    /// The controller's model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.robot.model
-    }
-
-    /// The controller's joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.robot.joints
-    }
-
     /// The gains.
     #[must_use]
     pub fn gains(&self) -> &ExactGains {
@@ -314,17 +300,20 @@ impl ExactTracking {
         (&self.qdd, &self.q3)
     }
 
-    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {
+    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         let n = self.robot.model.dof();
         let est = input.estimate;
         let r = input.reference;
         let (q, qd) = (&est.q, &est.qd);
 
-        mass_matrix_and_bias(&self.robot.model, &mut self.data, q, qd).ok()?;
+        mass_matrix_and_bias(&self.robot.model, &mut self.data, q, qd)?;
         self.mass.copy_from(self.data.mass_matrix());
         self.chol.copy_from(&self.mass);
         if !cholesky_in_place(&mut self.chol) {
-            return None;
+            return Err(Error::Invalid(format!(
+                "mass matrix not positive definite at t = {} s",
+                input.t
+            )));
         }
         let bias = self.data.tau();
         for (i, j) in self.robot.joints.iter().enumerate() {
@@ -344,17 +333,15 @@ impl ExactTracking {
         cholesky_solve(&self.chol, &mut self.qdd);
 
         // q⁽³⁾ = M⁻¹ (τ̇_K − (Ṁ q̈ + ṅ)), the bracket from the curve with q⁽³⁾ = 0
-        self.curve
-            .first_derivative(
-                &self.robot.model,
-                &mut self.data,
-                q,
-                qd,
-                &self.qdd,
-                &self.zero,
-                &self.zero,
-            )
-            .ok()?;
+        self.curve.first_derivative(
+            &self.robot.model,
+            &mut self.data,
+            q,
+            qd,
+            &self.qdd,
+            &self.zero,
+            &self.zero,
+        )?;
         for (i, j) in self.robot.joints.iter().enumerate() {
             self.fric1[i] = match self.options.friction {
                 FrictionCompensation::State => j.friction.derivative(qd[i]) * self.qdd[i],
@@ -367,17 +354,15 @@ impl ExactTracking {
         cholesky_solve(&self.chol, &mut self.q3);
 
         // 2 Ṁ q⁽³⁾ + M̈ q̈ + n̈ from the curve with q⁽⁴⁾ = 0
-        self.curve
-            .evaluate(
-                &self.robot.model,
-                &mut self.data,
-                q,
-                qd,
-                &self.qdd,
-                &self.q3,
-                &self.zero,
-            )
-            .ok()?;
+        self.curve.evaluate(
+            &self.robot.model,
+            &mut self.data,
+            q,
+            qd,
+            &self.qdd,
+            &self.q3,
+            &self.zero,
+        )?;
         let g = &self.gains;
         for i in 0..n {
             let e0 = q[i] - r.q[i];
@@ -420,7 +405,7 @@ impl ExactTracking {
             }
             tau[i] = u;
         }
-        Some(())
+        Ok(())
     }
 }
 
@@ -433,9 +418,7 @@ impl Controller for ExactTracking {
         self.integral.fill(0.0);
     }
 
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
-        if self.step(input, tau).is_none() {
-            tau.fill(f64::NAN);
-        }
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
+        self.step(input, tau)
     }
 }

@@ -4,7 +4,7 @@
 use flexjoint_analysis::format::g;
 use flexjoint_analysis::{DesignContext, Finding};
 use flexjoint_core::{Error, JointParams, Transmission};
-use flexjoint_model::{crba, gravity, Data, JointKind, Model, SplitMix64};
+use flexjoint_model::{crba, gravity, Data, JointKind, Model, Robot, SplitMix64};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 /// Coefficients `[c1, …, cm]` of `(s + ω)^m = s^m + c1 s^(m−1) + … + cm`,
@@ -310,13 +310,13 @@ pub(crate) struct SlowLoop {
 /// [`Finding::DESIGN`] per elastic joint; `slow(i, joint, min M_ii)` gives
 /// the law's slow loop of joint `i`.
 pub(crate) fn time_scale_conditions(
-    model: &Model,
-    joints: &[JointParams],
+    robot: &Robot,
     ctx: &DesignContext<'_>,
     slow_keys: &str,
     layer: bool,
     slow: impl Fn(usize, &JointParams, f64) -> SlowLoop,
 ) -> Vec<Finding> {
+    let (model, joints) = (&robot.model, &robot.joints);
     let (lo, hi) = match link_inertia_range(model) {
         Ok(r) => r,
         Err(e) => return vec![Finding::error(Finding::DESIGN, format!("M_ii range: {e}"))],
@@ -434,7 +434,7 @@ mod tests {
             kd: DVector::from_element(n, 1e4),
             kv: DVector::from_element(n, 1.0),
         };
-        let f = SingularPerturbation::design_conditions_of(model, joints, &fast, &ctx);
+        let f = SingularPerturbation::design_conditions_of(&robot, &fast, &ctx);
         assert_eq!(f.len(), elastic);
         for x in &f {
             assert_eq!(x.severity, Severity::Warning, "{x}");
@@ -445,15 +445,8 @@ mod tests {
         }
         // the rigid adaptive form states only its slow loop
         let v = vec![1e-3; n];
-        let f = AdaptiveController::design_conditions_of(
-            model,
-            joints,
-            &v,
-            &v,
-            &v,
-            AdaptiveForm::Rigid,
-            &ctx,
-        );
+        let f =
+            AdaptiveController::design_conditions_of(&robot, &v, &v, &v, AdaptiveForm::Rigid, &ctx);
         assert_eq!(f.len(), elastic);
         for x in &f {
             assert!(

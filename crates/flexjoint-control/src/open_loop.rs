@@ -1,5 +1,5 @@
-use flexjoint_core::{ControlInput, Controller, JointParams};
-use flexjoint_model::{gravity, Data, Model, Robot};
+use flexjoint_core::{ControlInput, Controller, Error};
+use flexjoint_model::{gravity, Data, Robot};
 use nalgebra::DVector;
 
 /// Gravity and friction feed-forward from a (possibly inexact) model, as
@@ -35,25 +35,20 @@ impl ModelFeedforward {
         &self.robot
     }
 
-    /// The feed-forward's model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.robot.model
-    }
-
-    /// The feed-forward's joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.robot.joints
-    }
-
     /// Adds `(Ĝ(q) + F̂(q̇)) / N` to `tau`.
-    pub fn add_to(&mut self, q: &DVector<f64>, qd: &DVector<f64>, tau: &mut DVector<f64>) {
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] when `q` has the wrong length.
+    pub fn add_to(
+        &mut self,
+        q: &DVector<f64>,
+        qd: &DVector<f64>,
+        tau: &mut DVector<f64>,
+    ) -> Result<(), Error> {
         if self.gravity {
-            if let Ok(g) = gravity(&self.robot.model, &mut self.data, q) {
-                for (i, j) in self.robot.joints.iter().enumerate() {
-                    tau[i] += j.motor_side_torque(g[i]);
-                }
+            let g = gravity(&self.robot.model, &mut self.data, q)?;
+            for (i, j) in self.robot.joints.iter().enumerate() {
+                tau[i] += j.motor_side_torque(g[i]);
             }
         }
         if self.friction {
@@ -61,6 +56,7 @@ impl ModelFeedforward {
                 tau[i] += j.motor_side_torque(j.friction.force(qd[i]));
             }
         }
+        Ok(())
     }
 }
 
@@ -90,13 +86,14 @@ impl Controller for TorqueProfile {
 
     fn reset(&mut self) {}
 
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         for i in 0..self.dof() {
             tau[i] = self.offset[i]
                 + self.amplitude[i] * (self.omega[i] * input.t + self.phase[i]).sin();
         }
         if let Some(ff) = self.feedforward.as_mut() {
-            ff.add_to(&input.estimate.q, &input.estimate.qd, tau);
+            ff.add_to(&input.estimate.q, &input.estimate.qd, tau)?;
         }
+        Ok(())
     }
 }

@@ -1,6 +1,6 @@
 use flexjoint_analysis::format::{g, vec_str};
 use flexjoint_analysis::{DesignContext, Finding};
-use flexjoint_core::{ControlInput, Controller, Error, JointParams, Transmission};
+use flexjoint_core::{ControlInput, Controller, Error, Transmission};
 use flexjoint_model::{gravity, rnea, Data, Model, Robot};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
@@ -98,18 +98,6 @@ impl PdGravity {
         &self.robot
     }
 
-    /// The controller's model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.robot.model
-    }
-
-    /// The controller's joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.robot.joints
-    }
-
     /// Set-point or tracking.
     #[must_use]
     pub fn mode(&self) -> PdMode {
@@ -154,7 +142,8 @@ impl PdGravity {
             Err(e) => return vec![Finding::error(Finding::TOMEI, format!("∂G/∂q: {e}"))],
         };
         let weakest = self
-            .joints()
+            .robot
+            .joints
             .iter()
             .zip(self.kp().iter())
             .enumerate()
@@ -201,18 +190,14 @@ impl Controller for PdGravity {
 
     fn reset(&mut self) {}
 
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         let r = input.reference;
         let e = input.estimate;
         let tracking = self.mode == PdMode::Tracking;
         let link = if tracking {
-            rnea(&self.robot.model, &mut self.data, &r.q, &r.qd, &r.qdd)
+            rnea(&self.robot.model, &mut self.data, &r.q, &r.qd, &r.qdd)?
         } else {
-            gravity(&self.robot.model, &mut self.data, &r.q)
-        };
-        let Ok(link) = link else {
-            tau.fill(f64::NAN);
-            return;
+            gravity(&self.robot.model, &mut self.data, &r.q)?
         };
         for (i, j) in self.robot.joints.iter().enumerate() {
             let mut tl = link[i];
@@ -233,5 +218,6 @@ impl Controller for PdGravity {
             }
             tau[i] = u;
         }
+        Ok(())
     }
 }

@@ -1,8 +1,8 @@
 //! Composite control of flexible-joint robots by singular perturbation
 //! (Spong, Khorasani & Kokotovic 1987).
 
-use flexjoint_core::{ControlInput, Controller, Error, JointParams};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
+use flexjoint_core::{ControlInput, Controller, Error};
+use flexjoint_model::{mass_matrix_and_bias, Data, Robot};
 use nalgebra::DVector;
 
 use crate::derivatives::{friction_along, TorqueCurve, DEFAULT_FD_STEP};
@@ -178,18 +178,6 @@ impl SingularPerturbation {
         &self.robot
     }
 
-    /// The controller's model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.robot.model
-    }
-
-    /// The controller's joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.robot.joints
-    }
-
     /// The gains.
     #[must_use]
     pub fn gains(&self) -> &CompositeGains {
@@ -227,7 +215,7 @@ impl SingularPerturbation {
             .collect())
     }
 
-    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Option<()> {
+    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         let n = self.robot.model.dof();
         let est = input.estimate;
         let r = input.reference;
@@ -241,21 +229,19 @@ impl SingularPerturbation {
             self.a_s4[i] =
                 r.q4[i] - g.kd[i] * (self.a_s3[i] - r.q3[i]) - g.kp[i] * (self.a_s[i] - r.qdd[i]);
         }
-        mass_matrix_and_bias(&self.robot.model, &mut self.data, q, qd).ok()?;
+        mass_matrix_and_bias(&self.robot.model, &mut self.data, q, qd)?;
         self.bias.copy_from(self.data.tau());
         mat_vec(self.data.mass_matrix(), &self.a_s, &mut self.ma);
         if self.options.manifold_correction {
-            self.curve
-                .evaluate(
-                    &self.robot.model,
-                    &mut self.data,
-                    q,
-                    qd,
-                    &self.a_s,
-                    &self.a_s3,
-                    &self.a_s4,
-                )
-                .ok()?;
+            self.curve.evaluate(
+                &self.robot.model,
+                &mut self.data,
+                q,
+                qd,
+                &self.a_s,
+                &self.a_s3,
+                &self.a_s4,
+            )?;
         }
         for (i, j) in self.robot.joints.iter().enumerate() {
             let nn = j.gear_ratio;
@@ -283,7 +269,7 @@ impl SingularPerturbation {
             }
             tau[i] = u;
         }
-        Some(())
+        Ok(())
     }
 }
 
@@ -294,16 +280,14 @@ impl Controller for SingularPerturbation {
 
     fn reset(&mut self) {}
 
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
-        if self.step(input, tau).is_none() {
-            tau.fill(f64::NAN);
-        }
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
+        self.step(input, tau)
     }
 }
 
 impl SingularPerturbation {
     /// The documented design conditions of the composite control per
-    /// elastic joint of `model`/`joints` over the workspace
+    /// elastic joint of `robot` over the workspace
     /// (docs/controllers.md): the slow bandwidth `ω_s = max(√k_p, k_d/2)`
     /// against `ω_f/5`, the boundary-layer damping ratio
     /// `ζ_f = K_v/(2 N J ω_f)` in `[0.5, 1]` and `2 ζ_f ω_f T ≤ 0.5`. One
@@ -311,14 +295,13 @@ impl SingularPerturbation {
     /// change when a condition fails.
     #[must_use]
     pub fn design_conditions_of(
-        model: &Model,
-        joints: &[JointParams],
+        robot: &Robot,
         gains: &CompositeGains,
         ctx: &DesignContext<'_>,
     ) -> Vec<Finding> {
         let slow_keys = format!("{} / {}", ctx.key("kp"), ctx.key("kd"));
         let (kp, kd, kv) = (&gains.kp, &gains.kd, &gains.kv);
-        time_scale_conditions(model, joints, ctx, &slow_keys, true, |i, j, _| SlowLoop {
+        time_scale_conditions(robot, ctx, &slow_keys, true, |i, j, _| SlowLoop {
             ws: kp[i].sqrt().max(kd[i] / 2.0),
             what: format!(
                 "ω_s = max(√k_p, k_d/2) = {}",
@@ -334,6 +317,6 @@ impl DesignConditions for SingularPerturbation {
     /// [`SingularPerturbation::design_conditions_of`] this controller's
     /// model, joints and gains.
     fn design_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
-        Self::design_conditions_of(self.model(), self.joints(), &self.gains, ctx)
+        Self::design_conditions_of(&self.robot, &self.gains, ctx)
     }
 }

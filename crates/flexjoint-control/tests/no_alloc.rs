@@ -158,7 +158,8 @@ fn compute_does_not_allocate() {
                     est.thetad[i] = robot.joints[i].gear_ratio * est.qd[i] * 1.01;
                     est.sigma[i] = 1e-4 * s;
                 }
-                c.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut tau);
+                c.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut tau)
+                    .unwrap();
             };
             step(0, &mut c);
             let a = allocations(|| {

@@ -341,9 +341,9 @@ fn adaptive_law_with_either_scheme_gives_the_same_torque() {
             est.thetad[i] = robot.joints[i].gear_ratio * est.qd[i];
         }
         let input = flexjoint_core::ControlInput::new(t, dt, &r, &est, &y);
-        grid.compute(&input, &mut a);
-        local.compute(&input, &mut b);
-        unwound.compute(&input, &mut c);
+        grid.compute(&input, &mut a).unwrap();
+        local.compute(&input, &mut b).unwrap();
+        unwound.compute(&input, &mut c).unwrap();
         winding = winding.max((&b - &c).amax());
         let d = (&a - &b).amax();
         if k == 1 {
@@ -374,6 +374,6 @@ fn adaptive_law_with_either_scheme_gives_the_same_torque() {
     grid.reset();
     reference.sample(3.0, &mut r);
     let input = flexjoint_core::ControlInput::new(3.0, dt, &r, &est, &y);
-    grid.compute(&input, &mut a);
+    grid.compute(&input, &mut a).unwrap();
     assert_eq!(grid.winding_counts(), (3001, 2), "reset restarts");
 }

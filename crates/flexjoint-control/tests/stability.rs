@@ -324,7 +324,7 @@ proptest! {
                 break;
             }
             est.set_from_state(plant.state());
-            c.compute(&ControlInput::new(t, dt, &rs, &est, &y), &mut tau);
+            c.compute(&ControlInput::new(t, dt, &rs, &est, &y), &mut tau).unwrap();
             plant.step(&tau, dt).unwrap();
         }
         let drop = v0 - v_prev;

@@ -274,7 +274,8 @@ fn time_compute(c: &mut dyn Controller, robot: &Robot) -> (f64, f64) {
         let start = Instant::now();
         for k in 0..calls {
             let t = inputs(batch * calls + k, &mut r, &mut est);
-            c.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut tau);
+            c.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut tau)
+                .unwrap();
             std::hint::black_box(&tau);
         }
         with.push(start.elapsed().as_secs_f64() * 1e9 / f64::from(calls));

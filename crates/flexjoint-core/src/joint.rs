@@ -62,10 +62,7 @@ impl JointParams {
     ) -> Self {
         Self {
             transmission: Transmission::Elastic { stiffness },
-            gear_ratio,
-            motor_inertia,
-            motor_damping,
-            friction,
+            ..Self::rigid(gear_ratio, motor_inertia, motor_damping, friction)
         }
     }
 

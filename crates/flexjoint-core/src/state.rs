@@ -47,6 +47,31 @@ impl FlexState {
         Error::check_len("state theta_dot", dof, self.thetad.len())
     }
 
+    /// [`FlexState::check_dof`], and that every entry is finite; `names`
+    /// name the joints in the message (the index where a name is missing).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] as `check_dof`; [`Error::Invalid`]
+    /// naming the first non-finite entry, e.g. `initial q of joint q1 is NaN`.
+    pub fn check_finite(&self, dof: usize, names: &[String]) -> Result<(), Error> {
+        self.check_dof(dof)?;
+        for (name, v) in [
+            ("q", &self.q),
+            ("q_dot", &self.qd),
+            ("theta", &self.theta),
+            ("theta_dot", &self.thetad),
+        ] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                let joint = names.get(i).cloned().unwrap_or_else(|| i.to_string());
+                return Err(Error::Invalid(format!(
+                    "initial {name} of joint {joint} is {}",
+                    v[i]
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// Copies `other` into `self` without allocating (lengths must match).
     pub fn copy_from(&mut self, other: &FlexState) {
         self.q.copy_from(&other.q);

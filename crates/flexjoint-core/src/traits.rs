@@ -84,26 +84,26 @@ pub trait Plant {
 
     /// Sets external disturbance torques, held until changed: `link` acts on
     /// the link side (added to the link equation, N·m or N), `motor` on the
-    /// motor side (added to τ in the motor equation, N·m). Writes into
-    /// `applied` the total motor-side disturbance acting at the current
-    /// state: `motor` plus whatever motor-side friction the plant models.
-    /// That is the torque an extended observer's σ̂ estimates, so the loop
-    /// records it as the true disturbance. Called by the loop once per
-    /// control sample when a disturbance is configured.
+    /// motor side (added to τ in the motor equation, N·m). Called by the
+    /// loop once per control sample when a disturbance is configured.
     ///
     /// # Errors
     /// By default [`Error::Invalid`]: the plant does not model disturbances.
     /// Implementations return [`Error::DimensionMismatch`] for wrong lengths.
-    fn set_disturbance(
-        &mut self,
-        link: &DVector<f64>,
-        motor: &DVector<f64>,
-        applied: &mut DVector<f64>,
-    ) -> Result<(), Error> {
-        let _ = (link, motor, applied);
+    fn set_disturbance(&mut self, link: &DVector<f64>, motor: &DVector<f64>) -> Result<(), Error> {
+        let _ = (link, motor);
         Err(Error::Invalid(
             "this plant does not model external disturbances".to_owned(),
         ))
+    }
+
+    /// The total motor-side disturbance acting at the current state, into
+    /// `out` (length `dof`, N·m): the motor disturbance set last plus
+    /// whatever motor-side friction the plant models. That is the torque an
+    /// extended observer's σ̂ estimates, so the loop records it as the true
+    /// disturbance. Zero by default (no disturbance, no motor friction).
+    fn applied_disturbance(&self, out: &mut DVector<f64>) {
+        out.fill(0.0);
     }
 }
 
@@ -188,10 +188,11 @@ pub trait Observer {
 /// impl Controller for MotorPd {
 ///     fn dof(&self) -> usize { 1 }
 ///     fn reset(&mut self) {}
-///     fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) {
+///     fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
 ///         let e = input.estimate;
 ///         let theta_d = self.n * input.reference.q[0];
 ///         tau[0] = self.kp * (theta_d - e.theta[0]) - self.kd * e.thetad[0];
+///         Ok(())
 ///     }
 /// }
 ///
@@ -200,8 +201,9 @@ pub trait Observer {
 /// r.q[0] = 0.1;
 /// let (est, y) = (Estimate::zeros(1), Measurement::zeros(1));
 /// let mut tau = DVector::zeros(1);
-/// c.compute(&ControlInput::new(0.0, 1e-3, &r, &est, &y), &mut tau);
+/// c.compute(&ControlInput::new(0.0, 1e-3, &r, &est, &y), &mut tau)?;
 /// assert!((tau[0] - 2.0).abs() < 1e-12);
+/// # Ok::<(), Error>(())
 /// ```
 pub trait Controller {
     /// Number of joints.
@@ -212,7 +214,14 @@ pub trait Controller {
     fn reset(&mut self);
 
     /// Computes the motor torque for this sample into `tau` (length `dof`).
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>);
+    ///
+    /// # Errors
+    /// An [`Error`] when no torque can be computed (a dynamics algorithm
+    /// rejected its input, a matrix to invert is singular). The closed loop
+    /// stops with the time and this error; what it recorded before stays.
+    /// A finite torque is expected otherwise: the loop reports a non-finite
+    /// one as a divergence.
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error>;
 
     /// The parameters an adaptive controller has adapted so far (for
     /// reports); `None` for controllers that do not adapt.
@@ -302,7 +311,7 @@ mod tests {
         assert!(p.reset(&FlexState::zeros(1)).is_err());
         // disturbances are unsupported unless a plant implements them
         let z = DVector::zeros(2);
-        let e = p.set_disturbance(&z, &z, &mut DVector::zeros(2));
+        let e = p.set_disturbance(&z, &z);
         assert!(e.unwrap_err().to_string().contains("disturbance"));
     }
 }

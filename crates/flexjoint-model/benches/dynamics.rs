@@ -20,59 +20,14 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use flexjoint_model::{
     coriolis_matrix, crba, forward_kinematics, gravity, mass_matrix_and_bias, regressor, rnea,
-    Data, Model, SplitMix64,
+    Data, Model, RandomStates,
 };
-use nalgebra::DVector;
 
 /// Number of precomputed random states cycled through.
 const STATES: usize = 64;
 
 /// Chain lengths of the scaling benchmarks.
 const CHAIN_LENGTHS: [usize; 6] = [3, 5, 10, 15, 20, 30];
-
-/// Random states `(q, v, a, v_r)` for `model`.
-struct States {
-    q: Vec<DVector<f64>>,
-    v: Vec<DVector<f64>>,
-    a: Vec<DVector<f64>>,
-    vr: Vec<DVector<f64>>,
-}
-
-impl States {
-    fn new(model: &Model) -> Self {
-        let mut rng = SplitMix64(0xBE_AC_11);
-        let n = model.dof();
-        let mut s = Self {
-            q: Vec::new(),
-            v: Vec::new(),
-            a: Vec::new(),
-            vr: Vec::new(),
-        };
-        for _ in 0..STATES {
-            let q = DVector::from_iterator(
-                n,
-                model.bodies().iter().map(|b| {
-                    let lo = if b.limits.lower.is_finite() {
-                        b.limits.lower
-                    } else {
-                        -std::f64::consts::PI
-                    };
-                    let hi = if b.limits.upper.is_finite() {
-                        b.limits.upper
-                    } else {
-                        std::f64::consts::PI
-                    };
-                    rng.uniform(lo, hi)
-                }),
-            );
-            s.q.push(q);
-            s.v.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
-            s.a.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
-            s.vr.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
-        }
-        s
-    }
-}
 
 /// URDF of a serial chain of `n` revolute links, axes alternating z / y,
 /// each link 0.3 m long with 2 kg and a cylinder-like inertia.
@@ -102,7 +57,7 @@ fn robot(c: &mut Criterion, name: &str, urdf: &str, dof: usize) {
         .join(urdf);
     let model = Model::from_urdf_file(&path).expect("robot URDF loads");
     assert_eq!(model.dof(), dof);
-    let st = States::new(&model);
+    let st = RandomStates::new(&model, STATES, 0xBE_AC_11);
     let mut data = Data::new(&model);
     let mut g = c.benchmark_group(name);
     let mut k = 0usize;
@@ -179,7 +134,7 @@ fn chains(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("chain_rnea");
     for model in &models {
-        let st = States::new(model);
+        let st = RandomStates::new(model, STATES, 0xBE_AC_11);
         let mut data = Data::new(model);
         g.bench_with_input(BenchmarkId::from_parameter(model.dof()), model, |b, m| {
             b.iter(|| {
@@ -191,7 +146,7 @@ fn chains(c: &mut Criterion) {
     g.finish();
     let mut g = c.benchmark_group("chain_crba");
     for model in &models {
-        let st = States::new(model);
+        let st = RandomStates::new(model, STATES, 0xBE_AC_11);
         let mut data = Data::new(model);
         g.bench_with_input(BenchmarkId::from_parameter(model.dof()), model, |b, m| {
             b.iter(|| {

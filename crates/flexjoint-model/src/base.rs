@@ -280,3 +280,53 @@ impl SplitMix64 {
         lo + (hi - lo) * u
     }
 }
+
+/// Random joint states for benchmarks and sampled checks: positions `q`
+/// uniform inside each joint's limits (in `[−π, π]` rad or `[−0.5, 0.5]` m
+/// where a limit is infinite), velocities `v`, accelerations `a` and
+/// reference velocities `vr` uniform in `[−2, 2]`, drawn by [`SplitMix64`]
+/// from `seed` (the same seed gives the same states).
+#[derive(Debug, Clone)]
+pub struct RandomStates {
+    /// Positions.
+    pub q: Vec<DVector<f64>>,
+    /// Velocities.
+    pub v: Vec<DVector<f64>>,
+    /// Accelerations.
+    pub a: Vec<DVector<f64>>,
+    /// Reference velocities.
+    pub vr: Vec<DVector<f64>>,
+}
+
+impl RandomStates {
+    /// `count` states of `model`.
+    #[must_use]
+    pub fn new(model: &Model, count: usize, seed: u64) -> Self {
+        let mut rng = SplitMix64(seed);
+        let n = model.dof();
+        let mut s = Self {
+            q: Vec::with_capacity(count),
+            v: Vec::with_capacity(count),
+            a: Vec::with_capacity(count),
+            vr: Vec::with_capacity(count),
+        };
+        let finite_or = |x: f64, default: f64| if x.is_finite() { x } else { default };
+        for _ in 0..count {
+            s.q.push(DVector::from_iterator(
+                n,
+                model.bodies().iter().map(|b| {
+                    let range = match b.kind {
+                        JointKind::Revolute => std::f64::consts::PI,
+                        JointKind::Prismatic => 0.5,
+                    };
+                    let lo = finite_or(b.limits.lower, -range);
+                    rng.uniform(lo, finite_or(b.limits.upper, range))
+                }),
+            ));
+            for out in [&mut s.v, &mut s.a, &mut s.vr] {
+                out.push(DVector::from_fn(n, |_, _| rng.uniform(-2.0, 2.0)));
+            }
+        }
+        s
+    }
+}

@@ -112,7 +112,9 @@ impl Data {
         &self.tau
     }
 
-    /// Gravity vector of the last [`gravity`](crate::gravity) call.
+    /// Gravity vector of the last [`gravity`](crate::gravity) call, or of the
+    /// last [`regressor_products`](crate::regressor_products) with
+    /// [`GravityTerm::Separate`](crate::GravityTerm::Separate).
     #[must_use]
     pub fn gravity(&self) -> &DVector<f64> {
         &self.gravity

@@ -71,3 +71,24 @@ pub(crate) fn check_len(what: &'static str, expected: usize, got: usize) -> Resu
         })
     }
 }
+
+/// A dynamics algorithm's error as seen by a component (controller,
+/// observer, plant): a wrong length stays a
+/// [`flexjoint_core::Error::DimensionMismatch`], anything else becomes
+/// [`flexjoint_core::Error::Invalid`] with the same message.
+impl From<ModelError> for flexjoint_core::Error {
+    fn from(e: ModelError) -> Self {
+        match e {
+            ModelError::DimensionMismatch {
+                what,
+                expected,
+                got,
+            } => Self::DimensionMismatch {
+                what: what.to_owned(),
+                expected,
+                got,
+            },
+            other => Self::Invalid(other.to_string()),
+        }
+    }
+}

@@ -57,7 +57,9 @@ mod robot;
 pub mod spatial;
 mod urdf;
 
-pub use base::{base_regressor, parameter_names, BaseParameters, SplitMix64, PARAMETER_SUFFIXES};
+pub use base::{
+    base_regressor, parameter_names, BaseParameters, RandomStates, SplitMix64, PARAMETER_SUFFIXES,
+};
 pub use coriolis::coriolis_matrix;
 pub use crba::{crba, mass_matrix_and_bias};
 pub use data::Data;
@@ -65,6 +67,6 @@ pub use error::ModelError;
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
 pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
 pub use per_joint::PerJoint;
-pub use regressor::{regressor, regressor_products, regressor_products_and_gravity};
+pub use regressor::{regressor, regressor_products, GravityTerm};
 pub use rnea::{gravity, rnea};
 pub use robot::{describe_location, describe_toml_error, JointEntry, LinkEntry, Robot, RobotFile};

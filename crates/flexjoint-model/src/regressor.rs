@@ -191,6 +191,13 @@ fn bilinear_gradient(x: &Motion, y: &Motion) -> [f64; 10] {
 ///   (`m · (v ×* f) = −(v × m) · f`), `K_iᵀ w_i` is the sum of two
 ///   gradients of bilinear forms `xᵀ I(π) y` in the parameters.
 ///
+/// With [`GravityTerm::Separate`] the regressor is evaluated **without
+/// gravity** (`Y_s π = M q̈_r + C q̇_r` for the parameters π) and the
+/// gravity vector `G(q)` of `model`'s own parameters goes into
+/// [`Data::gravity`] from the same evaluation of the kinematics — the terms
+/// of an adaptive law that adapts the inertial parameters and feeds the
+/// nominal gravity forward.
+///
 /// # Errors
 /// [`ModelError::DimensionMismatch`] for wrongly sized inputs.
 #[allow(clippy::too_many_arguments)]
@@ -204,54 +211,10 @@ pub fn regressor_products<'a>(
     pi: &DVector<f64>,
     r: &DVector<f64>,
     yt_r: &mut DVector<f64>,
+    gravity: GravityTerm,
 ) -> Result<&'a DVector<f64>, ModelError> {
-    products(model, data, q, v, vr, ar, pi, r, yt_r, None)?;
-    Ok(&data.tau)
-}
-
-/// [`regressor_products`] of the regressor **without gravity** (`Y_s π` with
-/// `Y_s π = M q̈_r + C q̇_r` for the parameters π), and the gravity vector
-/// `G(q)` of `model`'s own parameters into [`Data::gravity`], from one
-/// evaluation of the kinematics — the terms of an adaptive law that adapts
-/// the inertial parameters and feeds the nominal gravity forward.
-/// Returns `(Y_s π, G)`.
-///
-/// # Errors
-/// [`ModelError::DimensionMismatch`] for wrongly sized inputs.
-#[allow(clippy::too_many_arguments)]
-pub fn regressor_products_and_gravity<'a>(
-    model: &Model,
-    data: &'a mut Data,
-    q: &DVector<f64>,
-    v: &DVector<f64>,
-    vr: &DVector<f64>,
-    ar: &DVector<f64>,
-    pi: &DVector<f64>,
-    r: &DVector<f64>,
-    yt_r: &mut DVector<f64>,
-) -> Result<(&'a DVector<f64>, &'a DVector<f64>), ModelError> {
-    let up = -model.gravity();
-    products(model, data, q, v, vr, ar, pi, r, yt_r, Some(up))?;
-    Ok((&data.tau, &data.gravity))
-}
-
-/// The recursion of [`regressor_products`]. With `gravity = Some(up)` the
-/// regressor is evaluated without gravity (`a_r0 = 0`) and `G(q)` of the
-/// model's parameters for the base acceleration `up = −g` goes into
-/// `data.gravity`; with `None` the regressor carries the model's gravity.
-#[allow(clippy::too_many_arguments)]
-fn products(
-    model: &Model,
-    data: &mut Data,
-    q: &DVector<f64>,
-    v: &DVector<f64>,
-    vr: &DVector<f64>,
-    ar: &DVector<f64>,
-    pi: &DVector<f64>,
-    r: &DVector<f64>,
-    yt_r: &mut DVector<f64>,
-    gravity: Option<Vector3<f64>>,
-) -> Result<(), ModelError> {
+    // the base acceleration `up = −g` of the separate G(q)
+    let gravity = (gravity == GravityTerm::Separate).then(|| -model.gravity());
     let n = model.dof();
     check_len("v_r", n, vr.len())?;
     check_len("a_r", n, ar.len())?;
@@ -333,7 +296,17 @@ fn products(
         }
         backward_forces(model, data, true);
     }
-    Ok(())
+    Ok(&data.tau)
+}
+
+/// Where [`regressor_products`] puts the gravity term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GravityTerm {
+    /// In the regressor: `Y π = M q̈_r + C q̇_r + G` for the parameters π.
+    InRegressor,
+    /// Out of the regressor, as `G(q)` of the model's own parameters in
+    /// [`Data::gravity`].
+    Separate,
 }
 
 /// `τ_i = S_iᵀ f_i` with the forces accumulated from the leaves, into

@@ -99,10 +99,8 @@ pub struct Ekf {
     x: DVector<f64>,
     p: DMatrix<f64>,
     // workspace
-    k1: Vec<f64>,
-    k2: Vec<f64>,
-    k3: Vec<f64>,
-    k4: Vec<f64>,
+    /// RK4 stage derivatives (the first doubles as the Jacobian's column).
+    k: [Vec<f64>; 4],
     f0: Vec<f64>,
     jac: DMatrix<f64>,
     z: DMatrix<f64>,
@@ -170,10 +168,7 @@ impl Ekf {
             est: Estimate::zeros(n),
             x: DVector::zeros(dim),
             p: DMatrix::zeros(dim, dim),
-            k1: vec![0.0; d],
-            k2: vec![0.0; d],
-            k3: vec![0.0; d],
-            k4: vec![0.0; d],
+            k: std::array::from_fn(|_| vec![0.0; d]),
             f0: vec![0.0; d],
             jac: DMatrix::zeros(dim, dim),
             z: DMatrix::zeros(dim, dim),
@@ -201,15 +196,15 @@ impl Ekf {
     fn substeps_for(fm: &mut FlexModel, q0: &DVector<f64>, period: f64) -> usize {
         let layout = fm.layout().clone();
         let (n, d) = (layout.dof(), layout.dim());
-        let mut data = flexjoint_model::Data::new(fm.model());
-        let Ok(g) = flexjoint_model::gravity(fm.model(), &mut data, q0) else {
+        let mut data = flexjoint_model::Data::new(&fm.robot().model);
+        let Ok(g) = flexjoint_model::gravity(&fm.robot().model, &mut data, q0) else {
             return 1;
         };
         let mut x0 = vec![0.0; d];
         for i in 0..n {
             x0[i] = q0[i];
             if let Some(s) = layout.slot(i) {
-                x0[2 * n + s] = fm.joints()[i].motor_angle_for(q0[i], g[i]);
+                x0[2 * n + s] = fm.robot().joints[i].motor_angle_for(q0[i], g[i]);
             }
         }
         let tau = DVector::zeros(n);
@@ -287,54 +282,31 @@ impl Ekf {
     /// One RK4 step of length `h` on `x[..d]` (σ held).
     fn rk4(&mut self, tau: &DVector<f64>, h: f64) -> bool {
         let d = self.layout.dim();
-        let ext = self.extended;
         self.base.copy_from_slice(self.x.as_slice());
         self.zbuf.copy_from_slice(self.x.as_slice());
-        let mut ok = eval_into(
-            &mut self.fm,
-            &mut self.sigma,
-            ext,
-            &self.zbuf,
-            tau,
-            &mut self.k1,
-        );
-        for i in 0..d {
-            self.zbuf[i] = self.base[i] + 0.5 * h * self.k1[i];
+        let mut ok = true;
+        // stage s evaluates at base + c_s h k_{s−1}, c = (½, ½, 1)
+        for (s, c) in [0.5 * h, 0.5 * h, h, 0.0].into_iter().enumerate() {
+            let k = &mut self.k[s];
+            ok &= eval_into(
+                &mut self.fm,
+                &mut self.sigma,
+                self.extended,
+                &self.zbuf,
+                tau,
+                k,
+            );
+            if s < 3 {
+                let next = self.zbuf[..d].iter_mut().zip(&self.base[..d]).zip(&k[..d]);
+                for ((z, b), ki) in next {
+                    *z = b + c * ki;
+                }
+            }
         }
-        ok &= eval_into(
-            &mut self.fm,
-            &mut self.sigma,
-            ext,
-            &self.zbuf,
-            tau,
-            &mut self.k2,
-        );
-        for i in 0..d {
-            self.zbuf[i] = self.base[i] + 0.5 * h * self.k2[i];
-        }
-        ok &= eval_into(
-            &mut self.fm,
-            &mut self.sigma,
-            ext,
-            &self.zbuf,
-            tau,
-            &mut self.k3,
-        );
-        for i in 0..d {
-            self.zbuf[i] = self.base[i] + h * self.k3[i];
-        }
-        ok &= eval_into(
-            &mut self.fm,
-            &mut self.sigma,
-            ext,
-            &self.zbuf,
-            tau,
-            &mut self.k4,
-        );
         if ok {
+            let [k1, k2, k3, k4] = &self.k;
             for i in 0..d {
-                self.x[i] = self.base[i]
-                    + h / 6.0 * (self.k1[i] + 2.0 * self.k2[i] + 2.0 * self.k3[i] + self.k4[i]);
+                self.x[i] = self.base[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
         }
         ok
@@ -373,14 +345,14 @@ impl Ekf {
                 ext,
                 &self.zbuf,
                 tau,
-                &mut self.k1,
+                &mut self.k[0],
             );
             self.zbuf[k] = x0;
             if !ok {
                 return false;
             }
             for i in 0..d {
-                self.jac[(i, k)] = (self.k1[i] - self.f0[i]) / h;
+                self.jac[(i, k)] = (self.k[0][i] - self.f0[i]) / h;
             }
         }
         true
@@ -442,12 +414,7 @@ impl Ekf {
                 self.s[(a, b)] = self.p[(ia, self.layout.position_index(b))];
             }
             self.s[(a, a)] += if a < n { rl * rl } else { rm * rm };
-            let meas = if a < n {
-                y.q[a]
-            } else {
-                y.theta[self.layout.elastic_joints()[a - n]]
-            };
-            self.innov[a] = meas - self.x[ia];
+            self.innov[a] = self.layout.measured(y, a) - self.x[ia];
         }
         if !cholesky_in_place(&mut self.s) {
             return;
@@ -525,15 +492,7 @@ impl Observer for Ekf {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        let n = self.layout.dof();
-        self.x.fill(0.0);
-        for p in 0..self.layout.outputs() {
-            self.x[self.layout.position_index(p)] = if p < n {
-                y.q[p]
-            } else {
-                y.theta[self.layout.elastic_joints()[p - n]]
-            };
-        }
+        self.layout.reset_from(y, self.x.as_mut_slice());
         self.init_covariance();
         self.publish();
     }

@@ -1,7 +1,7 @@
 //! The observer's model of the robot: paper eq. (1) in reduced coordinates.
 
 use flexjoint_core::{Error, Estimate, FlexState, JointParams, Measurement};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
+use flexjoint_model::{mass_matrix_and_bias, Data, Robot};
 use nalgebra::{DMatrix, DVector};
 
 use crate::linalg::cholesky_solve_in_place;
@@ -84,6 +84,26 @@ impl Layout {
             p
         } else {
             2 * self.n + (p - self.n)
+        }
+    }
+
+    /// Measured position `p` of `y`: link `p` (`y₁`) for `p < n`,
+    /// otherwise the motor of elastic slot `p − n` (`y₂`).
+    #[must_use]
+    pub fn measured(&self, y: &Measurement, p: usize) -> f64 {
+        if p < self.n {
+            y.q[p]
+        } else {
+            y.theta[self.elastic[p - self.n]]
+        }
+    }
+
+    /// The state a reset from `y` starts at: every measured position in
+    /// its slot, every velocity zero.
+    pub fn reset_from(&self, y: &Measurement, x: &mut [f64]) {
+        x.fill(0.0);
+        for p in 0..self.outputs() {
+            x[self.position_index(p)] = self.measured(y, p);
         }
     }
 
@@ -275,18 +295,6 @@ impl FlexModel {
     #[must_use]
     pub fn robot(&self) -> &Robot {
         &self.robot
-    }
-
-    /// The rigid-body model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.robot.model
-    }
-
-    /// Joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.robot.joints
     }
 
     /// Gear ratios per joint.

@@ -3,8 +3,8 @@
 
 use flexjoint_analysis::format::{eig_str, g, g6, vec_str};
 use flexjoint_analysis::{polynomial_roots, DesignConditions, DesignContext, Finding};
-use flexjoint_core::{Error, Estimate, JointParams, Measurement, Observer};
-use flexjoint_model::{mass_matrix_and_bias, Data, Model, Robot};
+use flexjoint_core::{Error, Estimate, Measurement, Observer};
+use flexjoint_model::{mass_matrix_and_bias, Data, Robot};
 use nalgebra::{Complex, DMatrix, DVector};
 
 use crate::flex::Layout;
@@ -222,18 +222,6 @@ impl HighGain {
     #[must_use]
     pub fn robot(&self) -> &Robot {
         &self.robot
-    }
-
-    /// The observer's rigid-body model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.robot.model
-    }
-
-    /// The observer's joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.robot.joints
     }
 
     /// Continuous-time poles of the correction channels of joint `i`

@@ -346,15 +346,7 @@ impl Observer for Luenberger {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        let n = self.layout.dof();
-        self.x.fill(0.0);
-        for p in 0..self.layout.outputs() {
-            self.x[self.layout.position_index(p)] = if p < n {
-                y.q[p]
-            } else {
-                y.theta[self.layout.elastic_joints()[p - n]]
-            };
-        }
+        self.layout.reset_from(y, self.x.as_mut_slice());
         self.publish();
     }
 
@@ -369,14 +361,8 @@ impl Observer for Luenberger {
         self.pred += &self.gamma_c;
         self.pred.gemv(1.0, &self.phi, &self.dx, 1.0);
         self.pred.gemv(1.0, &self.gamma, tau, 1.0);
-        let n = self.layout.dof();
         for p in 0..self.layout.outputs() {
-            let meas = if p < n {
-                y.q[p]
-            } else {
-                y.theta[self.layout.elastic_joints()[p - n]]
-            };
-            self.innov[p] = meas - self.pred[self.layout.position_index(p)];
+            self.innov[p] = self.layout.measured(y, p) - self.pred[self.layout.position_index(p)];
         }
         self.x.copy_from(&self.pred);
         self.x.gemv(1.0, &self.gain, &self.innov, 1.0);

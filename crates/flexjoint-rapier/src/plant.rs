@@ -769,58 +769,22 @@ impl Plant for RapierPlant {
         &self.state
     }
 
-    /// Sets the state (θ = N q, θ̇ = N q̇ enforced for rigid joints) and
-    /// resets the time.
-    fn reset(&mut self, initial: &FlexState) -> Result<(), Error> {
-        let n = self.dof();
-        initial.check_dof(n)?;
-        for (name, v) in [
-            ("q", &initial.q),
-            ("q_dot", &initial.qd),
-            ("theta", &initial.theta),
-            ("theta_dot", &initial.thetad),
-        ] {
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(Error::Invalid(format!(
-                    "initial {name} of joint {} is {}",
-                    self.names[i], v[i]
-                )));
-            }
-        }
-        self.set_links(&initial.q, &initial.qd)?;
-        self.state.copy_from(initial);
-        for (i, j) in self.joints.iter().enumerate() {
-            if !j.params.is_elastic() {
-                self.state.theta[i] = j.params.motor_side(initial.q[i]);
-                self.state.thetad[i] = j.params.motor_side(initial.qd[i]);
-            }
-        }
-        self.t = 0.0;
-        self.steps = 0;
-        self.read_links();
-        self.update_contacts();
-        Ok(())
-    }
-
     /// Sets the link-side torque `d` and the external motor torque `w`,
     /// held until changed, and reports `w − f_c tanh(θ̇/v_m)` at the
     /// current state.
-    fn set_disturbance(
-        &mut self,
-        link: &DVector<f64>,
-        motor: &DVector<f64>,
-        applied: &mut DVector<f64>,
-    ) -> Result<(), Error> {
+    fn set_disturbance(&mut self, link: &DVector<f64>, motor: &DVector<f64>) -> Result<(), Error> {
         let n = self.dof();
         Error::check_len("link disturbance", n, link.len())?;
         Error::check_len("motor disturbance", n, motor.len())?;
-        Error::check_len("applied motor disturbance", n, applied.len())?;
         self.link_disturbance.copy_from(link);
         self.motor_disturbance.copy_from(motor);
-        for i in 0..n {
-            applied[i] = motor[i] - self.motor_friction(i, self.state.thetad[i]);
-        }
         Ok(())
+    }
+
+    fn applied_disturbance(&self, out: &mut DVector<f64>) {
+        for i in 0..self.dof() {
+            out[i] = self.motor_disturbance[i] - self.motor_friction(i, self.state.thetad[i]);
+        }
     }
 
     fn step(&mut self, tau: &DVector<f64>, dt: f64) -> Result<(), Error> {
@@ -845,6 +809,25 @@ impl Plant for RapierPlant {
             self.substep(h)?;
         }
         self.t += dt;
+        Ok(())
+    }
+
+    /// Sets the state (θ = N q, θ̇ = N q̇ enforced for rigid joints) and
+    /// resets the time.
+    fn reset(&mut self, initial: &FlexState) -> Result<(), Error> {
+        initial.check_finite(self.dof(), &self.names)?;
+        self.set_links(&initial.q, &initial.qd)?;
+        self.state.copy_from(initial);
+        for (i, j) in self.joints.iter().enumerate() {
+            if !j.params.is_elastic() {
+                self.state.theta[i] = j.params.motor_side(initial.q[i]);
+                self.state.thetad[i] = j.params.motor_side(initial.qd[i]);
+            }
+        }
+        self.t = 0.0;
+        self.steps = 0;
+        self.read_links();
+        self.update_contacts();
         Ok(())
     }
 }

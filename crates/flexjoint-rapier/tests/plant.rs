@@ -271,8 +271,10 @@ fn disturbances_and_motor_friction_act_as_in_the_native_plant() {
     let link = DVector::from_vec(vec![0.5, -0.2, 0.3]);
     let motor = DVector::from_vec(vec![1e-3, 2e-4, -1e-4]);
     let (mut a, mut b) = (DVector::zeros(3), DVector::zeros(3));
-    r.set_disturbance(&link, &motor, &mut a).unwrap();
-    nat.set_disturbance(&link, &motor, &mut b).unwrap();
+    r.set_disturbance(&link, &motor).unwrap();
+    nat.set_disturbance(&link, &motor).unwrap();
+    r.applied_disturbance(&mut a);
+    nat.applied_disturbance(&mut b);
     // the reported motor-side total w − f_c tanh(θ̇/v_m) is the same
     assert!((&a - &b).amax() < 1e-15, "{a} vs {b}");
     let tau = DVector::zeros(3);
@@ -290,9 +292,7 @@ fn disturbances_and_motor_friction_act_as_in_the_native_plant() {
     assert!(moved > 1e-2, "{moved}");
     assert!(err < 2e-3 * moved, "{err} vs {moved}");
     // wrong lengths are errors
-    assert!(r
-        .set_disturbance(&DVector::zeros(2), &motor, &mut a)
-        .is_err());
+    assert!(r.set_disturbance(&DVector::zeros(2), &motor).is_err());
     assert!(r
         .set_motor_friction(&DVector::from_element(3, -1.0), &vm)
         .is_err());

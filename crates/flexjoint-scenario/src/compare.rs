@@ -122,6 +122,13 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
     s
 }
 
+/// The laws of the comparison in docs/controllers.md, by scenario name.
+pub const COMPARED_LAWS: [&str; 4] = ["adaptive", "pd", "singular_perturbation", "exact"];
+
+/// The joint-stiffness scales of that comparison: the paper's `K`, every
+/// joint 10× softer and 10× stiffer.
+pub const STIFFNESS_SCALES: [(&str, f64); 3] = [("K", 1.0), ("K/10", 0.1), ("10 K", 10.0)];
+
 /// The controller comparison of docs/controllers.md: every scenario of
 /// `kinds` in `dir` (`<kind>.toml`) at the stiffness scales given, with
 /// `extra` overrides applied to every run (e.g. lifting the torque limits

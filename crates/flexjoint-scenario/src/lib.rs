@@ -20,7 +20,9 @@ mod trace;
 
 pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
-pub use compare::{compare_controllers, compare_one, markdown, ComparisonRow};
+pub use compare::{
+    compare_controllers, compare_one, markdown, ComparisonRow, COMPARED_LAWS, STIFFNESS_SCALES,
+};
 pub use config::{
     ActuatorConfig, DisturbanceConfig, InitialState, MetricsConfig, Mismatch, PlantKind,
     RapierSettings, Scenario, TrajectoryConfig,
@@ -28,10 +30,11 @@ pub use config::{
 pub use flexjoint_ident::{FitMethod, IdentificationConfig};
 pub use identify::{identify, Identified};
 pub use kinds::{
-    AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig, ControllerKind,
-    DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation, ExactConfig, GammaConfig,
-    HgoConfig, LuenbergerConfig, NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig,
-    ProjectionConfig, Registry, Resolved, ResolvedController, ResolvedObserver,
+    model_based, AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig,
+    ControllerKind, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation,
+    ExactConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig, NoObserverConfig,
+    ObserverKind, OpenLoopConfig, PdConfig, ProjectionConfig, Registry, Resolved,
+    ResolvedController, ResolvedObserver,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, Series};

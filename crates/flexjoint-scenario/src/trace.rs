@@ -139,7 +139,7 @@ impl Trace {
     /// True when nothing was recorded.
     #[must_use]
     pub fn is_empty(&self) -> bool {
-        self.t.is_empty()
+        self.len() == 0
     }
 
     /// True when observer columns are recorded.

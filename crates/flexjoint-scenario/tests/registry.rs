@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use flexjoint_core::{ControlInput, Controller};
+use flexjoint_core::{ControlInput, Controller, Error};
 use flexjoint_scenario::{
     build, run, BuildContext, ControllerKind, PerJoint, Registry, Scenario, ScenarioError,
 };
@@ -25,8 +25,9 @@ impl Controller for HoldController {
         self.0.len()
     }
     fn reset(&mut self) {}
-    fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) {
+    fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         tau.copy_from(&self.0);
+        Ok(())
     }
 }
 

@@ -257,8 +257,10 @@ impl ClosedLoop<'_> {
     /// actuator limits do not have one entry per joint (nothing recorded);
     /// [`SimError::Diverged`] when the state is not finite or leaves
     /// `cfg.bounds`, or the controller's torque is not finite (naming time,
-    /// joint, quantity and value); [`SimError::Component`] for errors of the
-    /// plant. Every sample before the failure has been recorded.
+    /// joint, quantity and value); [`SimError::Controller`] when the
+    /// controller cannot compute a torque (naming time and cause);
+    /// [`SimError::Component`] for errors of the plant. Every sample before
+    /// the failure has been recorded.
     pub fn run(
         &mut self,
         cfg: &LoopConfig,
@@ -316,8 +318,9 @@ impl ClosedLoop<'_> {
             if let Some(d) = disturbance {
                 d.sample(t, &mut d_link, &mut d_motor);
                 self.plant
-                    .set_disturbance(&d_link, &d_motor, &mut applied)
+                    .set_disturbance(&d_link, &d_motor)
                     .map_err(SimError::Component)?;
+                self.plant.applied_disturbance(&mut applied);
             }
             self.sensors.measure(t, self.plant.state(), &mut y);
             let estimate: &Estimate = match self.observer.as_deref_mut() {
@@ -336,7 +339,8 @@ impl ClosedLoop<'_> {
             };
             self.trajectory.sample(t, &mut r);
             self.controller
-                .compute(&ControlInput::new(t, dt, &r, estimate, &y), &mut tau);
+                .compute(&ControlInput::new(t, dt, &r, estimate, &y), &mut tau)
+                .map_err(|source| SimError::Controller { time: t, source })?;
             for i in 0..n {
                 if !tau[i].is_finite() {
                     return Err(SimError::Diverged {

@@ -45,6 +45,15 @@ pub enum SimError {
         /// What to change.
         advice: String,
     },
+    /// The controller could not compute a torque.
+    #[error("controller failed at t = {time:.6} s: {source}")]
+    Controller {
+        /// Simulated time, s.
+        time: f64,
+        /// What the controller reported.
+        #[source]
+        source: flexjoint_core::Error,
+    },
     /// An error reported by a component (plant, observer, controller).
     #[error("{0}")]
     Component(#[from] flexjoint_core::Error),

@@ -1,7 +1,7 @@
 //! The native flexible-joint plant, paper eq. (1).
 
-use flexjoint_core::{motor_coulomb_friction, Error, FlexState, JointParams, Plant, Transmission};
-use flexjoint_model::{kinetic_energy, mass_matrix_and_bias, potential_energy, Data, Model, Robot};
+use flexjoint_core::{motor_coulomb_friction, Error, FlexState, Plant, Transmission};
+use flexjoint_model::{kinetic_energy, mass_matrix_and_bias, potential_energy, Data, Robot};
 use nalgebra::{DMatrix, DVector};
 
 use crate::integrator::{Integrator, IntegratorConfig, OdeSystem};
@@ -218,18 +218,6 @@ impl NativePlant {
         &self.sys.robot
     }
 
-    /// The rigid-body model.
-    #[must_use]
-    pub fn model(&self) -> &Model {
-        &self.sys.robot.model
-    }
-
-    /// Joint data.
-    #[must_use]
-    pub fn joints(&self) -> &[JointParams] {
-        &self.sys.robot.joints
-    }
-
     /// Joint names.
     #[must_use]
     pub fn joint_names(&self) -> &[String] {
@@ -289,15 +277,6 @@ impl NativePlant {
     #[must_use]
     pub fn motor_friction(&self) -> (&DVector<f64>, &DVector<f64>) {
         (&self.sys.motor_coulomb, &self.sys.motor_smoothing)
-    }
-
-    /// Total motor-side disturbance at the current state,
-    /// `w_i − f_c,i tanh(θ̇_i / v_m,i)`, into `out` (N·m).
-    pub fn applied_motor_disturbance(&self, out: &mut DVector<f64>) {
-        for i in 0..self.dof() {
-            out[i] =
-                self.sys.motor_disturbance[i] - self.sys.motor_friction(i, self.state.thetad[i]);
-        }
     }
 
     /// Evaluates the right-hand side of the model at `state` with the motor
@@ -417,8 +396,8 @@ impl Plant for NativePlant {
     /// Sets the state (for rigid joints `θ = N q`, `θ̇ = N q̇` is enforced),
     /// zeroes the energy accounts and the time.
     fn reset(&mut self, initial: &FlexState) -> Result<(), Error> {
+        initial.check_finite(self.dof(), &self.names)?;
         let n = self.dof();
-        initial.check_dof(n)?;
         for i in 0..n {
             let jp = &self.sys.robot.joints[i];
             self.x[i] = initial.q[i];
@@ -445,17 +424,17 @@ impl Plant for NativePlant {
     /// Sets the link-side torque `d` and the external motor torque `w`,
     /// held until changed, and reports `w − f_c tanh(θ̇/v_m)` at the
     /// current state (see [`NativePlant::set_motor_friction`]).
-    fn set_disturbance(
-        &mut self,
-        link: &DVector<f64>,
-        motor: &DVector<f64>,
-        applied: &mut DVector<f64>,
-    ) -> Result<(), Error> {
-        Error::check_len("applied motor disturbance", self.dof(), applied.len())?;
+    fn set_disturbance(&mut self, link: &DVector<f64>, motor: &DVector<f64>) -> Result<(), Error> {
         self.set_link_disturbance(link)?;
-        self.set_motor_disturbance(motor)?;
-        self.applied_motor_disturbance(applied);
-        Ok(())
+        self.set_motor_disturbance(motor)
+    }
+
+    /// `w_i − f_c,i tanh(θ̇_i / v_m,i)` (N·m).
+    fn applied_disturbance(&self, out: &mut DVector<f64>) {
+        for i in 0..self.dof() {
+            out[i] =
+                self.sys.motor_disturbance[i] - self.sys.motor_friction(i, self.state.thetad[i]);
+        }
     }
 
     fn step(&mut self, tau: &DVector<f64>, dt: f64) -> Result<(), Error> {
@@ -523,7 +502,8 @@ mod tests {
         // applied motor disturbance: w − f_c tanh(θ̇ / v_m)
         let w = one(1e-3);
         let mut applied = one(0.0);
-        p.set_disturbance(&one(0.0), &w, &mut applied).unwrap();
+        p.set_disturbance(&one(0.0), &w).unwrap();
+        p.applied_disturbance(&mut applied);
         let thd = p.state().thetad[0];
         let want = 1e-3 - 2e-3 * (thd / 5.0).tanh();
         assert!(
@@ -535,9 +515,7 @@ mod tests {
         let e = p.set_motor_friction(&one(-1.0), &one(5.0)).unwrap_err();
         assert!(e.to_string().contains("motor coulomb"), "{e}");
         assert!(p.set_motor_friction(&one(1.0), &one(0.0)).is_err());
-        assert!(p
-            .set_disturbance(&one(0.0), &w, &mut DVector::zeros(2))
-            .is_err());
+        assert!(p.set_disturbance(&one(0.0), &one(0.0).push(1.0)).is_err());
     }
 
     #[test]
@@ -548,8 +526,8 @@ mod tests {
         p.reset(&FlexState::zeros(1)).unwrap();
         let w = DVector::from_element(1, 0.01);
         let mut applied = DVector::zeros(1);
-        p.set_disturbance(&DVector::zeros(1), &w, &mut applied)
-            .unwrap();
+        p.set_disturbance(&DVector::zeros(1), &w).unwrap();
+        p.applied_disturbance(&mut applied);
         assert_eq!(applied[0], 0.01);
         let mut x = FlexState::zeros(1);
         p.derivative(&FlexState::zeros(1), &DVector::zeros(1), &mut x)

@@ -92,7 +92,8 @@ fn hot_paths_do_not_allocate() {
             sensors.measure(t, &state, &mut y);
             obs.update(&y, &u, 1e-3);
             traj.sample(t, &mut r);
-            pd.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut u);
+            pd.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut u)
+                .unwrap();
         }
     });
     assert_eq!(a, 0, "sensors, observer, trajectory, controller");

@@ -129,7 +129,8 @@ fn energy_change_equals_work_in_minus_dissipation() {
     let mut diss_trap = 0.0;
     let diss_power = |p: &NativePlant| -> f64 {
         let s = p.state();
-        p.joints()
+        p.robot()
+            .joints
             .iter()
             .enumerate()
             .map(|(i, j)| {

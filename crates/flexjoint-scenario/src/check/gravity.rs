@@ -2,7 +2,7 @@
 //! the actuator limits.
 
 use flexjoint_analysis::format::{chop, g};
-use flexjoint_analysis::Finding;
+use flexjoint_analysis::{Finding, Severity};
 use flexjoint_core::ReferenceSample;
 use flexjoint_model::{gravity, Data};
 
@@ -55,47 +55,38 @@ pub(super) fn findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
             "(up to {} N·m along the reference)",
             g(chop(peak[i], 1e-15))
         );
-        if !lim.is_finite() {
-            out.push(Finding::info(
-                Finding::GRAVITY_TORQUE,
-                format!("{head} {along}; no torque limit"),
-            ));
+        let pct = || g(100.0 * need / lim);
+        let (severity, message) = if !lim.is_finite() {
+            (Severity::Info, format!("{head} {along}; no torque limit"))
         } else if need > lim {
-            out.push(Finding::error(
-                Finding::GRAVITY_TORQUE,
-                format!(
-                    "{head} > actuators.max_torque = {} ({} %): the motor cannot hold the link",
-                    g(lim),
-                    g(100.0 * need / lim)
-                ),
-            ));
+            let m = format!(
+                "{head} > actuators.max_torque = {} ({} %): the motor cannot hold the link",
+                g(lim),
+                pct()
+            );
+            (Severity::Error, m)
         } else if need > 0.8 * lim {
-            out.push(Finding::warning(
-                Finding::GRAVITY_TORQUE,
-                format!(
-                    "{head}, {} % of actuators.max_torque = {}: little margin for control",
-                    g(100.0 * need / lim),
-                    g(lim)
-                ),
-            ));
+            let m = format!(
+                "{head}, {} % of actuators.max_torque = {}: little margin for control",
+                pct(),
+                g(lim)
+            );
+            (Severity::Warning, m)
         } else if peak[i] > lim {
-            out.push(Finding::warning(
-                Finding::GRAVITY_TORQUE,
-                format!(
-                    "{head}, but {} exceeds actuators.max_torque = {} along the reference",
-                    g(peak[i]),
-                    g(lim)
-                ),
-            ));
+            let m = format!(
+                "{head}, but {} exceeds actuators.max_torque = {} along the reference",
+                g(peak[i]),
+                g(lim)
+            );
+            (Severity::Warning, m)
         } else {
-            out.push(Finding::info(
-                Finding::GRAVITY_TORQUE,
-                format!(
-                    "{head} {along}, {} % of actuators.max_torque = {}",
-                    g(100.0 * need / lim),
-                    g(lim)
-                ),
-            ));
-        }
+            let m = format!(
+                "{head} {along}, {} % of actuators.max_torque = {}",
+                pct(),
+                g(lim)
+            );
+            (Severity::Info, m)
+        };
+        out.push(Finding::new(severity, Finding::GRAVITY_TORQUE, message));
     }
 }

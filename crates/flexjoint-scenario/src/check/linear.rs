@@ -123,7 +123,9 @@ impl Evaluator<'_> {
         self.controller.reset();
         self.tau.fill(0.0);
         let input = ControlInput::new(0.0, self.dt, self.reference, &self.est, &self.meas);
-        self.controller.compute(&input, &mut self.tau);
+        self.controller
+            .compute(&input, &mut self.tau)
+            .map_err(|e| format!("controller: {e}"))?;
         if self.tau.iter().all(|v| v.is_finite()) {
             Ok(self.tau.clone())
         } else {
@@ -268,8 +270,13 @@ mod tests {
             self.0
         }
         fn reset(&mut self) {}
-        fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) {
+        fn compute(
+            &mut self,
+            _: &ControlInput<'_>,
+            tau: &mut DVector<f64>,
+        ) -> Result<(), flexjoint_core::Error> {
             tau.fill(0.0);
+            Ok(())
         }
     }
 

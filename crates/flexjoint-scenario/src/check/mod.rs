@@ -100,8 +100,8 @@ pub fn check(built: &mut Built) -> Vec<Finding> {
     let mut out = Vec::new();
     let ctx = Context::new(built);
     match linear::linearise(
-        built.plant.model(),
-        built.plant.joints(),
+        &built.plant.robot().model,
+        &built.plant.robot().joints,
         built.controller.as_mut(),
         &ctx,
     ) {
@@ -150,7 +150,7 @@ struct Context {
 
 impl Context {
     fn new(built: &Built) -> Self {
-        let n = built.plant.model().dof();
+        let n = built.plant.robot().model.dof();
         let mut reference = ReferenceSample::zeros(n);
         built.trajectory.sample(0.0, &mut reference);
         Self {
@@ -165,7 +165,13 @@ impl Context {
             integrator: *built.plant.integrator().config(),
             estimation: components::estimation(built),
             delay: built.sensors.config().delay_one_sample,
-            friction: built.plant.joints().iter().map(|j| j.friction).collect(),
+            friction: built
+                .plant
+                .robot()
+                .joints
+                .iter()
+                .map(|j| j.friction)
+                .collect(),
             motor_friction: {
                 let (fc, vm) = built.plant.motor_friction();
                 fc.iter().zip(vm.iter()).map(|(a, b)| (*a, *b)).collect()

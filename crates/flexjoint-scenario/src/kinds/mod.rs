@@ -10,7 +10,7 @@
 //! same way, without editing flexjoint:
 //!
 //! ```
-//! use flexjoint_core::{ControlInput, Controller};
+//! use flexjoint_core::{ControlInput, Controller, Error};
 //! use flexjoint_scenario::{BuildContext, ControllerKind, PerJoint, Registry, ScenarioError};
 //! use nalgebra::DVector;
 //! use serde::{Deserialize, Serialize};
@@ -27,8 +27,9 @@
 //! impl Controller for HoldController {
 //!     fn dof(&self) -> usize { self.0.len() }
 //!     fn reset(&mut self) {}
-//!     fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) {
+//!     fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
 //!         tau.copy_from(&self.0);
+//!         Ok(())
 //!     }
 //! }
 //!
@@ -67,8 +68,8 @@ pub use controllers::{
     ProjectionConfig,
 };
 pub use observers::{
-    DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig, LuenbergerConfig,
-    NoObserverConfig,
+    model_based, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
+    HighGainConfig, LuenbergerConfig, NoObserverConfig,
 };
 
 /// A component table as written in a scenario: its `kind` and the rest of

@@ -166,14 +166,6 @@ impl ControllerKind for AdaptiveConfig {
         ) else {
             return Vec::new();
         };
-        AdaptiveController::design_conditions_of(
-            &m.model,
-            &m.joints,
-            &lambda,
-            &kd,
-            &kv,
-            self.form,
-            &ctx.design,
-        )
+        AdaptiveController::design_conditions_of(m, &lambda, &kd, &kv, self.form, &ctx.design)
     }
 }

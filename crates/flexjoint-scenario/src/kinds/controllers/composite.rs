@@ -75,6 +75,6 @@ impl ControllerKind for CompositeConfig {
             kd: DVector::from_vec(kd),
             kv: DVector::from_vec(kv),
         };
-        SingularPerturbation::design_conditions_of(&m.model, &m.joints, &gains, &ctx.design)
+        SingularPerturbation::design_conditions_of(m, &gains, &ctx.design)
     }
 }

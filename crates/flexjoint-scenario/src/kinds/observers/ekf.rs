@@ -5,7 +5,7 @@ use flexjoint_core::Observer;
 use flexjoint_observers::{Ekf, EkfNoise, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{with_offset, EstimateOffset};
+use super::{model_based, EstimateOffset};
 use flexjoint_analysis::format::vec_str;
 use flexjoint_analysis::Finding;
 
@@ -44,10 +44,7 @@ fn yes() -> bool {
 
 impl ObserverKind for EkfConfig {
     fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        let obs = self
-            .state_observer(ctx)?
-            .map(|o| with_offset(o, &self.initial_error, ctx));
-        obs.transpose()
+        model_based(self, &self.initial_error, ctx)
     }
 
     /// The default measurement noise comes from the encoders.

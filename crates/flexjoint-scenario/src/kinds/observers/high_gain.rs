@@ -5,55 +5,46 @@ use flexjoint_core::Observer;
 use flexjoint_observers::{HighGain, HighGainGains, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{with_offset, EstimateOffset};
+use super::{model_based, EstimateOffset};
 use flexjoint_analysis::Finding;
 
 use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
+/// Settings of the high-gain observers: with the extended state σ̂
+/// (`EXTENDED = true`, the EHGO of paper eq. 6, kind `"ehgo"`) or without
+/// it (kind `"hgo"`). The motor channel has three coefficients with the
+/// extended state and two without.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HighGainConfig<const EXTENDED: bool> {
+    /// High-gain parameter ε, s (one value or one per joint).
+    #[serde(default = "default_epsilon")]
+    pub epsilon: PerJoint,
+    /// Link channel `s² + α₁ s + α₂`.
+    #[serde(default = "default_alpha")]
+    pub alpha: Vec<f64>,
+    /// Motor channel `s³ + β₁ s² + β₂ s + β₃` (EHGO) or `s² + β₁ s + β₂`
+    /// (HGO).
+    #[serde(default = "default_beta::<EXTENDED>")]
+    pub beta: Vec<f64>,
+    /// Initial estimation error added after the reset.
+    #[serde(default)]
+    pub initial_error: EstimateOffset,
+}
+
 /// Settings of the extended high-gain observer of paper eq. (6).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EhgoConfig {
-    /// High-gain parameter ε, s (one value or one per joint).
-    #[serde(default = "default_epsilon")]
-    pub epsilon: PerJoint,
-    /// Link channel `s² + α₁ s + α₂`.
-    #[serde(default = "default_alpha")]
-    pub alpha: Vec<f64>,
-    /// Motor channel `s³ + β₁ s² + β₂ s + β₃`.
-    #[serde(default = "default_beta3")]
-    pub beta: Vec<f64>,
-    /// Initial estimation error added after the reset.
-    #[serde(default)]
-    pub initial_error: EstimateOffset,
-}
-
+pub type EhgoConfig = HighGainConfig<true>;
 /// Settings of the high-gain observer without the extended state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct HgoConfig {
-    /// High-gain parameter ε, s (one value or one per joint).
-    #[serde(default = "default_epsilon")]
-    pub epsilon: PerJoint,
-    /// Link channel `s² + α₁ s + α₂`.
-    #[serde(default = "default_alpha")]
-    pub alpha: Vec<f64>,
-    /// Motor channel `s² + β₁ s + β₂`.
-    #[serde(default = "default_beta2")]
-    pub beta: Vec<f64>,
-    /// Initial estimation error added after the reset.
-    #[serde(default)]
-    pub initial_error: EstimateOffset,
-}
+pub type HgoConfig = HighGainConfig<false>;
 
-impl Default for EhgoConfig {
+impl<const EXTENDED: bool> Default for HighGainConfig<EXTENDED> {
     fn default() -> Self {
         Self {
             epsilon: default_epsilon(),
             alpha: default_alpha(),
-            beta: default_beta3(),
+            beta: default_beta::<EXTENDED>(),
             initial_error: EstimateOffset::default(),
         }
     }
@@ -67,12 +58,12 @@ fn default_alpha() -> Vec<f64> {
     vec![3.0, 2.0]
 }
 
-fn default_beta3() -> Vec<f64> {
-    vec![6.0, 11.0, 6.0]
-}
-
-fn default_beta2() -> Vec<f64> {
-    vec![6.0, 11.0]
+fn default_beta<const EXTENDED: bool>() -> Vec<f64> {
+    if EXTENDED {
+        vec![6.0, 11.0, 6.0]
+    } else {
+        vec![6.0, 11.0]
+    }
 }
 
 /// The gains of either variant; ε as one value (every joint) or one per
@@ -98,12 +89,9 @@ fn gains(
     })
 }
 
-impl ObserverKind for EhgoConfig {
+impl<const EXTENDED: bool> ObserverKind for HighGainConfig<EXTENDED> {
     fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        let obs = self
-            .state_observer(ctx)?
-            .map(|o| with_offset(o, &self.initial_error, ctx));
-        obs.transpose()
+        model_based(self, &self.initial_error, ctx)
     }
 
     fn state_observer(
@@ -112,12 +100,16 @@ impl ObserverKind for EhgoConfig {
     ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
         let g = gains(&self.epsilon, &self.alpha, &self.beta, ctx)?;
         let m = ctx.model_robot;
-        let obs = HighGain::ehgo(m, &g).map_err(ctx.component_error())?;
-        Ok(Some(Box::new(obs)))
+        let obs = if EXTENDED {
+            HighGain::ehgo(m, &g)
+        } else {
+            HighGain::hgo(m, &g)
+        };
+        Ok(Some(Box::new(obs.map_err(ctx.component_error())?)))
     }
 
     fn estimates_disturbance(&self) -> bool {
-        true
+        EXTENDED
     }
 
     fn estimation(&self) -> Estimation {
@@ -125,34 +117,8 @@ impl ObserverKind for EhgoConfig {
     }
 
     fn gain_findings(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
-        sampled_gain_findings("ehgo", &self.epsilon, &self.alpha, &self.beta, ctx)
-    }
-}
-
-impl ObserverKind for HgoConfig {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        let obs = self
-            .state_observer(ctx)?
-            .map(|o| with_offset(o, &self.initial_error, ctx));
-        obs.transpose()
-    }
-
-    fn state_observer(
-        &self,
-        ctx: &BuildContext<'_>,
-    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
-        let g = gains(&self.epsilon, &self.alpha, &self.beta, ctx)?;
-        let m = ctx.model_robot;
-        let obs = HighGain::hgo(m, &g).map_err(ctx.component_error())?;
-        Ok(Some(Box::new(obs)))
-    }
-
-    fn estimation(&self) -> Estimation {
-        Estimation::ModelBased
-    }
-
-    fn gain_findings(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
-        sampled_gain_findings("hgo", &self.epsilon, &self.alpha, &self.beta, ctx)
+        let kind = if EXTENDED { "ehgo" } else { "hgo" };
+        sampled_gain_findings(kind, &self.epsilon, &self.alpha, &self.beta, ctx)
     }
 }
 

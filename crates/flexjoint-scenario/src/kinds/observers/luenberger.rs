@@ -5,7 +5,7 @@ use flexjoint_core::Observer;
 use flexjoint_observers::{Luenberger, LuenbergerPoles, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{with_offset, EstimateOffset};
+use super::{model_based, EstimateOffset};
 use flexjoint_analysis::format::{g, vec_str};
 use flexjoint_analysis::Finding;
 
@@ -33,10 +33,7 @@ fn default_poles() -> Vec<f64> {
 
 impl ObserverKind for LuenbergerConfig {
     fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        let obs = self
-            .state_observer(ctx)?
-            .map(|o| with_offset(o, &self.initial_error, ctx));
-        obs.transpose()
+        model_based(self, &self.initial_error, ctx)
     }
 
     /// Linearised at `ctx.initial` (velocities taken as zero) and designed

@@ -6,7 +6,7 @@ use flexjoint_observers::StateObserver;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-use super::{BuildContext, Registry};
+use super::{BuildContext, ObserverKind, Registry};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -18,7 +18,7 @@ mod none;
 
 pub use difference::DifferenceConfig;
 pub use ekf::EkfConfig;
-pub use high_gain::{EhgoConfig, HgoConfig};
+pub use high_gain::{EhgoConfig, HgoConfig, HighGainConfig};
 pub use luenberger::LuenbergerConfig;
 pub use none::NoObserverConfig;
 
@@ -59,22 +59,31 @@ impl EstimateOffset {
     }
 }
 
-/// The observer the loop runs for a model-based kind: the state observer,
-/// with the configured initial estimation error imposed after its reset.
-fn with_offset(
-    obs: Box<dyn StateObserver>,
+/// The observer the loop runs for a model-based kind: its
+/// [`ObserverKind::state_observer`], with the configured initial
+/// estimation error imposed after its reset. A kind that is a
+/// [`StateObserver`] implements [`ObserverKind::build`] as this call.
+///
+/// # Errors
+/// What building the state observer reports, and
+/// [`ScenarioError::Input`] for an offset of the wrong length.
+pub fn model_based(
+    kind: &dyn ObserverKind,
     offset: &EstimateOffset,
     ctx: &BuildContext<'_>,
-) -> Result<Box<dyn Observer>, ScenarioError> {
+) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
+    let Some(obs) = kind.state_observer(ctx)? else {
+        return Ok(None);
+    };
     if offset.is_zero() {
-        return Ok(Box::new(Plain(obs)));
+        return Ok(Some(Box::new(Plain(obs))));
     }
-    Ok(Box::new(WithInitialError {
+    Ok(Some(Box::new(WithInitialError {
         dq: ctx.per_joint(&offset.q, "initial_error.q")?,
         dqd: ctx.per_joint(&offset.q_dot, "initial_error.q_dot")?,
         scratch: Estimate::zeros(obs.dof()),
         inner: obs,
-    }))
+    })))
 }
 
 /// A model-based observer as a plain [`Observer`].
