@@ -71,10 +71,7 @@ fn record_run(built: &mut Built) -> Result<Record, Box<dyn std::error::Error>> {
                 .push(s.disturbance.cloned().unwrap_or_else(|| DVector::zeros(n)));
         };
         let mut cl = ClosedLoop {
-            plant: match built.rapier.as_mut() {
-                Some(r) => r,
-                None => &mut built.plant,
-            },
+            plant: built.plant.as_plant_mut(),
             sensors: &mut built.sensors,
             observer: built
                 .observer

@@ -103,7 +103,7 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
     for k in 0..periods {
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * dt;
-        xs.copy_from(built.active_plant_ref().state());
+        xs.copy_from(built.plant.as_plant().state());
         built.sensors.measure(t, &xs, &mut y);
         let s0 = Instant::now();
         let est: &Estimate = match built.observer.as_mut() {
@@ -131,7 +131,8 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
         built.actuators.apply(&xs.thetad, &mut tau);
         let s4 = Instant::now();
         built
-            .active_plant()
+            .plant
+            .as_plant_mut()
             .step(&tau, dt)
             .map_err(|e| CliError::Runtime(format!("{}: {e}", path.display())))?;
         let s5 = Instant::now();
@@ -161,7 +162,7 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
 
     // accuracy against a converged reference of the same scenario
     let q = link_positions(&mut built)?;
-    let reference_override = match &built.rapier {
+    let reference_override = match built.plant.rapier() {
         // rapier: the same plant with an eight times smaller step
         Some(r) => format!("rapier.dt={:e}", r.config().dt / 8.0),
         None => "integrator={kind=\"dormand_prince\", rtol=1e-11, atol=1e-12, min_step=1e-12}"

@@ -789,13 +789,7 @@ impl Plant for RapierPlant {
 
     fn step(&mut self, tau: &DVector<f64>, dt: f64) -> Result<(), Error> {
         Error::check_len("torque", self.dof(), tau.len())?;
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "dt".to_owned(),
-                value: dt,
-                reason: "must be a finite positive number".to_owned(),
-            });
-        }
+        Error::check_positive("dt", dt)?;
         if self.joints.is_empty() {
             self.t += dt;
             return Ok(());

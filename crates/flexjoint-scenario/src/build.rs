@@ -28,13 +28,13 @@ pub struct Built {
     /// The robot as the controller and observer believe it (with the
     /// scenario's mismatch applied).
     pub model_robot: Robot,
-    /// The native plant. Always built: `flexjoint check` linearises it,
-    /// and it is the plant that runs unless the scenario selects rapier.
-    pub plant: NativePlant,
-    /// The rapier plant, when the scenario has `plant = "rapier"`; it is
-    /// then the plant that [`run`](crate::run) steps
-    /// ([`Built::active_plant`]).
-    pub rapier: Option<RapierPlant>,
+    /// The plant a run steps (`plant = "native" | "rapier"`).
+    pub plant: ScenarioPlant,
+    /// Motor Coulomb friction `f_c` per joint (N·m), from
+    /// `disturbance.motor_coulomb`.
+    pub motor_coulomb: DVector<f64>,
+    /// Smoothing velocity `v_m` of the motor friction per joint (rad/s).
+    pub motor_smoothing: DVector<f64>,
     /// Encoders.
     pub sensors: Sensors,
     /// Observer (`None`: exact state feedback).
@@ -60,30 +60,51 @@ pub struct Built {
     pub joint_names: Vec<String>,
 }
 
-impl Built {
-    /// The plant a run steps: the rapier plant when the scenario selects
-    /// it, else the native plant.
-    pub fn active_plant(&mut self) -> &mut dyn Plant {
-        match self.rapier.as_mut() {
-            Some(r) => r,
-            None => &mut self.plant,
-        }
-    }
+/// The plant of a scenario: one of the two plants flexjoint ships.
+#[derive(Debug)]
+pub enum ScenarioPlant {
+    /// Equation (1) integrated by the configured integrator
+    /// (`plant = "native"`).
+    Native(NativePlant),
+    /// Rapier's multibody with port and tissue contact
+    /// (`plant = "rapier"`, docs/rapier.md).
+    Rapier(Box<RapierPlant>),
+}
 
-    /// Read-only view of [`Built::active_plant`].
+impl ScenarioPlant {
+    /// The plant through its trait.
     #[must_use]
-    pub fn active_plant_ref(&self) -> &dyn Plant {
-        match self.rapier.as_ref() {
-            Some(r) => r,
-            None => &self.plant,
+    pub fn as_plant(&self) -> &dyn Plant {
+        match self {
+            Self::Native(p) => p,
+            Self::Rapier(p) => p.as_ref(),
         }
     }
 
+    /// The plant through its trait, for stepping.
+    pub fn as_plant_mut(&mut self) -> &mut dyn Plant {
+        match self {
+            Self::Native(p) => p,
+            Self::Rapier(p) => p.as_mut(),
+        }
+    }
+
+    /// The rapier plant, when it is the one.
+    #[must_use]
+    pub fn rapier(&self) -> Option<&RapierPlant> {
+        match self {
+            Self::Native(_) => None,
+            Self::Rapier(p) => Some(p),
+        }
+    }
+}
+
+impl Built {
     /// The latest contact reading of the rapier plant, when the scenario
     /// has an `[environment]`.
     #[must_use]
     pub fn contact_probe(&self) -> Option<ContactProbe> {
-        match (&self.rapier, &self.scenario.environment) {
+        match (self.plant.rapier(), &self.scenario.environment) {
             (Some(r), Some(_)) => Some(r.probe()),
             _ => None,
         }
@@ -231,12 +252,6 @@ fn build_with(
         Some(file) => model_file(&dir.join(file), &robot, scenario.stiffness_scale, source)?,
     };
 
-    let mut plant = NativePlant::new(&robot, scenario.integrator)
-        .map_err(|e| input(format!("{source}: {e}")))?;
-    let mut rapier = match scenario.plant {
-        PlantKind::Native => None,
-        PlantKind::Rapier => Some(rapier_plant(&scenario, &robot, &robot_path, source)?),
-    };
     let dc = &scenario.disturbance;
     let disturbance = Disturbance {
         link_constant: expand(&dc.link_constant, "disturbance.link_constant", n, source)?,
@@ -254,22 +269,30 @@ fn build_with(
             source,
         )? * (2.0 * PI),
     };
-    plant
-        .set_motor_friction(
-            &expand(&dc.motor_coulomb, "disturbance.motor_coulomb", n, source)?,
-            &expand(
-                &dc.motor_smoothing_velocity,
-                "disturbance.motor_smoothing_velocity",
-                n,
-                source,
-            )?,
-        )
-        .map_err(|e| input(format!("{source}: disturbance: {e}")))?;
-    if let Some(r) = rapier.as_mut() {
-        let (fc, vm) = plant.motor_friction();
-        r.set_motor_friction(fc, vm)
-            .map_err(|e| input(format!("{source}: disturbance: {e}")))?;
-    }
+    let motor_coulomb = expand(&dc.motor_coulomb, "disturbance.motor_coulomb", n, source)?;
+    let motor_smoothing = expand(
+        &dc.motor_smoothing_velocity,
+        "disturbance.motor_smoothing_velocity",
+        n,
+        source,
+    )?;
+    let mut plant = match scenario.plant {
+        PlantKind::Native => ScenarioPlant::Native(
+            NativePlant::new(&robot, scenario.integrator)
+                .map_err(|e| input(format!("{source}: {e}")))?,
+        ),
+        PlantKind::Rapier => ScenarioPlant::Rapier(Box::new(rapier_plant(
+            &scenario,
+            &robot,
+            &robot_path,
+            source,
+        )?)),
+    };
+    let friction = match &mut plant {
+        ScenarioPlant::Native(p) => p.set_motor_friction(&motor_coulomb, &motor_smoothing),
+        ScenarioPlant::Rapier(p) => p.set_motor_friction(&motor_coulomb, &motor_smoothing),
+    };
+    friction.map_err(|e| input(format!("{source}: disturbance: {e}")))?;
     let sensors = Sensors::new(&robot.model, scenario.sensors, scenario.seed)
         .map_err(|e| input(format!("{source}: {e}")))?;
 
@@ -356,7 +379,8 @@ fn build_with(
         robot,
         model_robot,
         plant,
-        rapier,
+        motor_coulomb,
+        motor_smoothing,
         sensors,
         observer,
         controller,
@@ -477,7 +501,8 @@ fn initial_state(
 pub fn reset(built: &mut Built) -> Result<(), ScenarioError> {
     let initial = built.initial.clone();
     built
-        .active_plant()
+        .plant
+        .as_plant_mut()
         .reset(&initial)
         .map_err(|e| input(format!("initial state: {e}")))?;
     built.controller.reset();

@@ -18,7 +18,7 @@ mod run;
 mod summary;
 mod trace;
 
-pub use build::{build, mismatched, model_observer, reset, Built};
+pub use build::{build, mismatched, model_observer, reset, Built, ScenarioPlant};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use compare::{
     compare_controllers, compare_one, markdown, ComparisonRow, COMPARED_LAWS, STIFFNESS_SCALES,

@@ -7,7 +7,7 @@ use flexjoint_rapier::ContactProbe;
 use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
 use serde_json::json;
 
-use crate::build::{reset, Built};
+use crate::build::{reset, Built, ScenarioPlant};
 use crate::plots::{write_figure, write_plots, Panel, Series};
 use crate::summary::{ContactMetrics, Metrics};
 use crate::trace::Trace;
@@ -119,13 +119,8 @@ pub fn run_recorded(
     recorder: &mut dyn Recorder,
 ) -> Result<Option<SimError>, ScenarioError> {
     reset(built)?;
-    // the rapier plant when the scenario selects it, else the native one
-    let plant: &mut dyn flexjoint_core::Plant = match built.rapier.as_mut() {
-        Some(r) => r,
-        None => &mut built.plant,
-    };
     let mut cl = ClosedLoop {
-        plant,
+        plant: built.plant.as_plant_mut(),
         sensors: &mut built.sensors,
         observer: built
             .observer
@@ -145,8 +140,6 @@ pub fn run_recorded(
 #[must_use]
 pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_json::Value {
     let simulated = out.simulated_s();
-    let stats = built.plant.integrator().stats();
-    let rapier_run = built.rapier.is_some();
     let m = &out.metrics;
     let mut v = json!({
         "scenario": scenario_file,
@@ -166,26 +159,25 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
         "deflection": { "rms": m.deflection.rms, "max_abs": m.deflection.max_abs },
         "deflection_rate": { "rms": m.deflection_rate.rms, "max_abs": m.deflection_rate.max_abs },
         "torque": { "rms": m.torque.rms, "max_abs": m.torque.max_abs },
-        "integrator": {
-            "config": built.scenario.integrator,
-            "steps": stats.steps,
-            "rejected": stats.rejected,
-            "evaluations": stats.evaluations,
-        },
     });
-    v["plant"] = json!(built.scenario.plant);
-    if rapier_run {
-        // the native integrator did not run
-        if let Some(o) = v.as_object_mut() {
-            o.remove("integrator");
+    match &built.plant {
+        ScenarioPlant::Native(p) => {
+            let stats = p.integrator().stats();
+            v["integrator"] = json!({
+                "config": built.scenario.integrator,
+                "steps": stats.steps,
+                "rejected": stats.rejected,
+                "evaluations": stats.evaluations,
+            });
+        }
+        ScenarioPlant::Rapier(rp) => {
+            v["rapier"] = json!({
+                "dt": rp.config().dt,
+                "steps": rp.rapier_steps(),
+            });
         }
     }
-    if let Some(rp) = &built.rapier {
-        v["rapier"] = json!({
-            "dt": rp.config().dt,
-            "steps": rp.rapier_steps(),
-        });
-    }
+    v["plant"] = json!(built.scenario.plant);
     if let Some(c) = &m.contact {
         v["contact"] = json!({
             "max_force_n": c.max_force_n,

@@ -439,13 +439,7 @@ impl Plant for NativePlant {
 
     fn step(&mut self, tau: &DVector<f64>, dt: f64) -> Result<(), Error> {
         Error::check_len("torque", self.dof(), tau.len())?;
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "dt".to_owned(),
-                value: dt,
-                reason: "must be a finite positive number".to_owned(),
-            });
-        }
+        Error::check_positive("dt", dt)?;
         self.sys.tau.copy_from(tau);
         self.integrator
             .advance(&mut self.sys, self.t, &mut self.x, dt)

@@ -18,8 +18,11 @@
 //!    of the composite control, and the encoder resolutions.
 //!
 //! The state is `x = (q, q̇, θ, θ̇)`; for a rigid joint `θ = N q`, so only its
-//! `(q, q̇)` are states. The plant is `ẋ = f(x, τ)` of
-//! [`NativePlant::derivative`](flexjoint_sim::NativePlant::derivative), the
+//! `(q, q̇)` are states. The plant is `ẋ = f(x, τ)` of equation (1) for the
+//! scenario's robot ([`NativePlant::derivative`](flexjoint_sim::NativePlant::derivative)
+//! of a model built here, with the link friction held at its value at the
+//! operating point), whichever plant the scenario runs: the rapier plant
+//! integrates the same equations, plus contact, which the check leaves out; the
 //! controller `τ = κ(x̂, y, r(0))` of
 //! [`Controller::compute`](flexjoint_core::Controller::compute), both
 //! differentiated by central differences ([`flexjoint_analysis`]).
@@ -100,8 +103,8 @@ pub fn check(built: &mut Built) -> Vec<Finding> {
     let mut out = Vec::new();
     let ctx = Context::new(built);
     match linear::linearise(
-        &built.plant.robot().model,
-        &built.plant.robot().joints,
+        &built.robot.model,
+        &built.robot.joints,
         built.controller.as_mut(),
         &ctx,
     ) {
@@ -150,7 +153,7 @@ struct Context {
 
 impl Context {
     fn new(built: &Built) -> Self {
-        let n = built.plant.robot().model.dof();
+        let n = built.robot.model.dof();
         let mut reference = ReferenceSample::zeros(n);
         built.trajectory.sample(0.0, &mut reference);
         Self {
@@ -162,20 +165,13 @@ impl Context {
             rate_hz: 1.0 / built.loop_config.control_period,
             duration: built.loop_config.duration,
             open_loop: components::is_open_loop(built),
-            integrator: *built.plant.integrator().config(),
+            integrator: built.scenario.integrator,
             estimation: components::estimation(built),
             delay: built.sensors.config().delay_one_sample,
-            friction: built
-                .plant
-                .robot()
-                .joints
-                .iter()
-                .map(|j| j.friction)
+            friction: built.robot.joints.iter().map(|j| j.friction).collect(),
+            motor_friction: (built.motor_coulomb.iter().copied())
+                .zip(built.motor_smoothing.iter().copied())
                 .collect(),
-            motor_friction: {
-                let (fc, vm) = built.plant.motor_friction();
-                fc.iter().zip(vm.iter()).map(|(a, b)| (*a, *b)).collect()
-            },
             max_torque: built.actuators.max_torque.clone(),
         }
     }

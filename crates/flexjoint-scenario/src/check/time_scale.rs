@@ -18,8 +18,8 @@ use crate::build::Built;
 /// the bandwidth `√(N_i² k_p,i / M_ii)` (PD) or the largest `|λ|` of the
 /// rigid-joint closed loop, as information.
 pub(super) fn findings(built: &mut Built, ctx: &Context, out: &mut Vec<Finding>) {
-    let model = built.plant.robot().model.clone();
-    let joints = built.plant.robot().joints.clone();
+    let model = built.robot.model.clone();
+    let joints = built.robot.joints.clone();
     let mut data = Data::new(&model);
     let m = match crba(&model, &mut data, &ctx.initial.q) {
         Ok(m) => m.clone(),

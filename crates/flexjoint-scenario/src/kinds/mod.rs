@@ -60,6 +60,24 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
+/// Declares a family of built-in kinds, one line per file:
+/// `module { Config => "kind", … }` declares `module.rs`, re-exports its
+/// public items and registers each `Config` under its `kind` string with
+/// `Registry::$register` in the family's `register` function.
+macro_rules! builtin_kinds {
+    ($register:ident; $($module:ident { $($config:ident => $name:literal),+ $(,)? }),+ $(,)?) => {
+        $(
+            mod $module;
+            pub use $module::*;
+        )+
+
+        /// Registers every built-in kind of this family.
+        pub(super) fn register(r: &mut super::Registry) {
+            $($(r.$register::<$config>($name);)+)+
+        }
+    };
+}
+
 mod controllers;
 mod observers;
 
@@ -329,12 +347,24 @@ pub trait ControllerKind: fmt::Debug + Send + Sync + 'static {
 /// Register it with [`Registry::register_observer`].
 pub trait ObserverKind: fmt::Debug + Send + Sync + 'static {
     /// Builds the observer the loop runs; `None` means exact state
-    /// feedback (no observer).
+    /// feedback (no observer). By default the kind's
+    /// [`ObserverKind::state_observer`] with its
+    /// [`ObserverKind::initial_error`] imposed after the reset
+    /// ([`model_based`]); a kind that is not model-based implements this
+    /// itself.
     ///
     /// # Errors
     /// [`ScenarioError::Input`] naming the key and value of an invalid
     /// setting.
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError>;
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
+        model_based(self, self.initial_error(), ctx)
+    }
+
+    /// The initial estimation error imposed on a model-based observer
+    /// after its reset (none by default).
+    fn initial_error(&self) -> Option<&EstimateOffset> {
+        None
+    }
 
     /// The observer as a model-based state observer on `ctx.model_robot`,
     /// for analyses that linearise its error dynamics; `None` for kinds

@@ -5,7 +5,7 @@ use flexjoint_core::Observer;
 use flexjoint_observers::{Ekf, EkfNoise, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{model_based, EstimateOffset};
+use super::EstimateOffset;
 use flexjoint_analysis::format::vec_str;
 use flexjoint_analysis::Finding;
 
@@ -43,8 +43,8 @@ fn yes() -> bool {
 }
 
 impl ObserverKind for EkfConfig {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        model_based(self, &self.initial_error, ctx)
+    fn initial_error(&self) -> Option<&EstimateOffset> {
+        Some(&self.initial_error)
     }
 
     /// The default measurement noise comes from the encoders.

@@ -5,7 +5,7 @@ use flexjoint_core::Observer;
 use flexjoint_observers::{HighGain, HighGainGains, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{model_based, EstimateOffset};
+use super::EstimateOffset;
 use flexjoint_analysis::Finding;
 
 use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
@@ -90,8 +90,8 @@ fn gains(
 }
 
 impl<const EXTENDED: bool> ObserverKind for HighGainConfig<EXTENDED> {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        model_based(self, &self.initial_error, ctx)
+    fn initial_error(&self) -> Option<&EstimateOffset> {
+        Some(&self.initial_error)
     }
 
     fn state_observer(

@@ -5,7 +5,7 @@ use flexjoint_core::Observer;
 use flexjoint_observers::{Luenberger, LuenbergerPoles, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{model_based, EstimateOffset};
+use super::EstimateOffset;
 use flexjoint_analysis::format::{g, vec_str};
 use flexjoint_analysis::Finding;
 
@@ -32,8 +32,8 @@ fn default_poles() -> Vec<f64> {
 }
 
 impl ObserverKind for LuenbergerConfig {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        model_based(self, &self.initial_error, ctx)
+    fn initial_error(&self) -> Option<&EstimateOffset> {
+        Some(&self.initial_error)
     }
 
     /// Linearised at `ctx.initial` (velocities taken as zero) and designed

@@ -6,31 +6,19 @@ use flexjoint_observers::StateObserver;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-use super::{BuildContext, ObserverKind, Registry};
+use super::{BuildContext, ObserverKind};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
-mod difference;
-mod ekf;
-mod high_gain;
-mod luenberger;
-mod none;
-
-pub use difference::DifferenceConfig;
-pub use ekf::EkfConfig;
-pub use high_gain::{EhgoConfig, HgoConfig, HighGainConfig};
-pub use luenberger::LuenbergerConfig;
-pub use none::NoObserverConfig;
-
-/// Registers every built-in observer kind: one line per kind.
-pub(super) fn register(r: &mut Registry) {
-    r.register_observer::<NoObserverConfig>("none");
-    r.register_observer::<DifferenceConfig>("difference");
-    r.register_observer::<EhgoConfig>("ehgo");
-    r.register_observer::<HgoConfig>("hgo");
-    r.register_observer::<LuenbergerConfig>("luenberger");
-    r.register_observer::<EkfConfig>("ekf");
+// One line per file: its settings types and their `kind` strings.
+builtin_kinds! { register_observer;
+    none { NoObserverConfig => "none" },
+    difference { DifferenceConfig => "difference" },
+    high_gain { EhgoConfig => "ehgo", HgoConfig => "hgo" },
+    luenberger { LuenbergerConfig => "luenberger" },
+    ekf { EkfConfig => "ekf" },
 }
+
 
 /// An initial estimation error `x̂(0) − x(0)` imposed on a model-based
 /// observer after its reset from the first measurement (which starts it
@@ -60,24 +48,24 @@ impl EstimateOffset {
 }
 
 /// The observer the loop runs for a model-based kind: its
-/// [`ObserverKind::state_observer`], with the configured initial
-/// estimation error imposed after its reset. A kind that is a
-/// [`StateObserver`] implements [`ObserverKind::build`] as this call.
+/// [`ObserverKind::state_observer`] (`None` when it has none), with the
+/// initial estimation error `offset` imposed after its reset. The default
+/// [`ObserverKind::build`].
 ///
 /// # Errors
 /// What building the state observer reports, and
 /// [`ScenarioError::Input`] for an offset of the wrong length.
-pub fn model_based(
-    kind: &dyn ObserverKind,
-    offset: &EstimateOffset,
+pub fn model_based<K: ObserverKind + ?Sized>(
+    kind: &K,
+    offset: Option<&EstimateOffset>,
     ctx: &BuildContext<'_>,
 ) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
     let Some(obs) = kind.state_observer(ctx)? else {
         return Ok(None);
     };
-    if offset.is_zero() {
+    let Some(offset) = offset.filter(|o| !o.is_zero()) else {
         return Ok(Some(Box::new(Plain(obs))));
-    }
+    };
     Ok(Some(Box::new(WithInitialError {
         dq: ctx.per_joint(&offset.q, "initial_error.q")?,
         dqd: ctx.per_joint(&offset.q_dot, "initial_error.q_dot")?,
