@@ -65,7 +65,7 @@ pub struct Built {
 pub enum ScenarioPlant {
     /// Equation (1) integrated by the configured integrator
     /// (`plant = "native"`).
-    Native(NativePlant),
+    Native(Box<NativePlant>),
     /// Rapier's multibody with port and tissue contact
     /// (`plant = "rapier"`, docs/rapier.md).
     Rapier(Box<RapierPlant>),
@@ -76,7 +76,7 @@ impl ScenarioPlant {
     #[must_use]
     pub fn as_plant(&self) -> &dyn Plant {
         match self {
-            Self::Native(p) => p,
+            Self::Native(p) => p.as_ref(),
             Self::Rapier(p) => p.as_ref(),
         }
     }
@@ -84,7 +84,7 @@ impl ScenarioPlant {
     /// The plant through its trait, for stepping.
     pub fn as_plant_mut(&mut self) -> &mut dyn Plant {
         match self {
-            Self::Native(p) => p,
+            Self::Native(p) => p.as_mut(),
             Self::Rapier(p) => p.as_mut(),
         }
     }
@@ -277,10 +277,10 @@ fn build_with(
         source,
     )?;
     let mut plant = match scenario.plant {
-        PlantKind::Native => ScenarioPlant::Native(
+        PlantKind::Native => ScenarioPlant::Native(Box::new(
             NativePlant::new(&robot, scenario.integrator)
                 .map_err(|e| input(format!("{source}: {e}")))?,
-        ),
+        )),
         PlantKind::Rapier => ScenarioPlant::Rapier(Box::new(rapier_plant(
             &scenario,
             &robot,

@@ -3,7 +3,6 @@
 
 use flexjoint_control::{FrictionCompensation, DEFAULT_FD_STEP};
 
-
 // One line per kind: its file, its settings type and its `kind` string.
 builtin_kinds! { register_controller;
     pd { PdConfig => "pd" },

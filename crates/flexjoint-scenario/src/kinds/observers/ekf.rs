@@ -1,7 +1,6 @@
 //! `[observer] kind = "ekf"`: an extended Kalman filter on the full
 //! flexible model.
 
-use flexjoint_core::Observer;
 use flexjoint_observers::{Ekf, EkfNoise, StateObserver};
 use serde::{Deserialize, Serialize};
 

@@ -1,7 +1,6 @@
 //! `[observer] kind = "ehgo"` (extended high-gain observer, paper eq. 6,
 //! with σ̂) and `kind = "hgo"` (without the extended state).
 
-use flexjoint_core::Observer;
 use flexjoint_observers::{HighGain, HighGainGains, StateObserver};
 use serde::{Deserialize, Serialize};
 

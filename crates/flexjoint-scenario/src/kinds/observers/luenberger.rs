@@ -1,7 +1,6 @@
 //! `[observer] kind = "luenberger"`: a Luenberger observer on the model
 //! linearised at the initial state.
 
-use flexjoint_core::Observer;
 use flexjoint_observers::{Luenberger, LuenbergerPoles, StateObserver};
 use serde::{Deserialize, Serialize};
 

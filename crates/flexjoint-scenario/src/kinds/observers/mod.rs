@@ -19,7 +19,6 @@ builtin_kinds! { register_observer;
     ekf { EkfConfig => "ekf" },
 }
 
-
 /// An initial estimation error `x̂(0) − x(0)` imposed on a model-based
 /// observer after its reset from the first measurement (which starts it
 /// with `q̂ = y₁`, `θ̂ = y₂` and zero velocities), to show convergence and
