@@ -37,10 +37,10 @@ use flexjoint::model::Robot;
 use flexjoint::nalgebra::DVector;
 use flexjoint::observers::{FiniteDifference, StateObserver};
 use flexjoint::scenario::{
-    build, model_observer, reset, Built, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
+    build, model_observer, run_recorded, Built, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
     LuenbergerConfig, PerJoint, ResolvedObserver, Scenario,
 };
-use flexjoint::sim::{ClosedLoop, Sample};
+use flexjoint::sim::Sample;
 
 /// What the loop produced at every sample.
 struct Record {
@@ -52,7 +52,6 @@ struct Record {
 }
 
 fn record_run(built: &mut Built) -> Result<Record, Box<dyn std::error::Error>> {
-    reset(built)?;
     let mut rec = Record {
         t: Vec::new(),
         y: Vec::new(),
@@ -70,19 +69,9 @@ fn record_run(built: &mut Built) -> Result<Record, Box<dyn std::error::Error>> {
             rec.sigma
                 .push(s.disturbance.cloned().unwrap_or_else(|| DVector::zeros(n)));
         };
-        let mut cl = ClosedLoop {
-            plant: built.plant.as_plant_mut(),
-            sensors: &mut built.sensors,
-            observer: built
-                .observer
-                .as_mut()
-                .map(|o| &mut **o as &mut dyn Observer),
-            controller: built.controller.as_mut(),
-            trajectory: built.trajectory.as_ref(),
-            actuators: &built.actuators,
-            joint_names: &built.joint_names,
-        };
-        cl.run_with_disturbance(&built.loop_config, Some(&built.disturbance), &mut recorder)?;
+        if let Some(e) = run_recorded(built, &mut recorder)? {
+            return Err(e.into());
+        }
     }
     Ok(rec)
 }

@@ -415,14 +415,10 @@ impl RapierPlant {
     /// [`Error::DimensionMismatch`] for wrong lengths,
     /// [`Error::InvalidParameter`] for a negative level or a smoothing
     /// velocity that is not positive.
-    pub fn set_motor_friction(
-        &mut self,
-        coulomb: &DVector<f64>,
-        smoothing: &DVector<f64>,
-    ) -> Result<(), Error> {
-        flexjoint_core::check_motor_friction(&self.names, coulomb, smoothing)?;
-        self.motor_coulomb.copy_from(coulomb);
-        self.motor_smoothing.copy_from(smoothing);
+    pub fn set_motor_friction(&mut self, fc: &DVector<f64>, vm: &DVector<f64>) -> Result<(), Error> {
+        flexjoint_core::check_motor_friction(&self.names, fc, vm)?;
+        self.motor_coulomb.copy_from(fc);
+        self.motor_smoothing.copy_from(vm);
         Ok(())
     }
 

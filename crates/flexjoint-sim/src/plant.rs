@@ -253,7 +253,7 @@ impl NativePlant {
 
     /// Sets a motor-side Coulomb friction per joint, `f_c,i tanh(θ̇_i / v_m,i)`
     /// (N·m, opposing the motor velocity), applied inside the motor
-    /// equation; `smoothing` is the motor-side smoothing velocity `v_m`
+    /// equation: levels `fc` (N·m) and smoothing velocities `vm`
     /// (rad/s). Zero by default. The slope at rest, `f_c / (v_m J)`, adds to
     /// the stiffness of the motor equation (`flexjoint check` reports it).
     ///
@@ -261,14 +261,10 @@ impl NativePlant {
     /// [`Error::DimensionMismatch`] for wrong lengths,
     /// [`Error::InvalidParameter`] for a negative level or a smoothing
     /// velocity that is not positive.
-    pub fn set_motor_friction(
-        &mut self,
-        coulomb: &DVector<f64>,
-        smoothing: &DVector<f64>,
-    ) -> Result<(), Error> {
-        flexjoint_core::check_motor_friction(&self.names, coulomb, smoothing)?;
-        self.sys.motor_coulomb.copy_from(coulomb);
-        self.sys.motor_smoothing.copy_from(smoothing);
+    pub fn set_motor_friction(&mut self, fc: &DVector<f64>, vm: &DVector<f64>) -> Result<(), Error> {
+        flexjoint_core::check_motor_friction(&self.names, fc, vm)?;
+        self.sys.motor_coulomb.copy_from(fc);
+        self.sys.motor_smoothing.copy_from(vm);
         Ok(())
     }
 
