@@ -37,10 +37,10 @@ use flexjoint::model::Robot;
 use flexjoint::nalgebra::DVector;
 use flexjoint::observers::{FiniteDifference, StateObserver};
 use flexjoint::scenario::{
-    build, model_observer, reset, Built, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
+    build, model_observer, run_recorded, Built, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
     LuenbergerConfig, PerJoint, ResolvedObserver, Scenario,
 };
-use flexjoint::sim::{ClosedLoop, Sample};
+use flexjoint::sim::Sample;
 
 /// What the loop produced at every sample.
 struct Record {
@@ -52,7 +52,6 @@ struct Record {
 }
 
 fn record_run(built: &mut Built) -> Result<Record, Box<dyn std::error::Error>> {
-    reset(built)?;
     let mut rec = Record {
         t: Vec::new(),
         y: Vec::new(),
@@ -70,22 +69,9 @@ fn record_run(built: &mut Built) -> Result<Record, Box<dyn std::error::Error>> {
             rec.sigma
                 .push(s.disturbance.cloned().unwrap_or_else(|| DVector::zeros(n)));
         };
-        let mut cl = ClosedLoop {
-            plant: match built.rapier.as_mut() {
-                Some(r) => r,
-                None => &mut built.plant,
-            },
-            sensors: &mut built.sensors,
-            observer: built
-                .observer
-                .as_mut()
-                .map(|o| &mut **o as &mut dyn Observer),
-            controller: built.controller.as_mut(),
-            trajectory: built.trajectory.as_ref(),
-            actuators: &built.actuators,
-            joint_names: &built.joint_names,
-        };
-        cl.run_with_disturbance(&built.loop_config, Some(&built.disturbance), &mut recorder)?;
+        if let Some(e) = run_recorded(built, &mut recorder)? {
+            return Err(e.into());
+        }
     }
     Ok(rec)
 }
@@ -284,72 +270,45 @@ fn table(title: &str, rows: &[Row], dq: &DVector<f64>, dqd: &DVector<f64>, rms_s
 }
 
 fn configs() -> Vec<(&'static str, ResolvedObserver, bool)> {
-    let none = EstimateOffset::default;
+    let ehgo = |epsilon| EhgoConfig {
+        epsilon: PerJoint::All(epsilon),
+        ..EhgoConfig::default()
+    };
+    let poles = vec![-1.0 / 0.06, -2.0 / 0.06];
+    let luenberger = LuenbergerConfig {
+        link_poles: poles.clone(),
+        motor_poles: poles,
+        initial_error: EstimateOffset::default(),
+    };
+    let ekf = EkfConfig {
+        q: None,
+        r: None,
+        // told about the imposed initial position error
+        p0: Some(vec![0.01, 0.5, 0.5, 0.01]),
+        disturbance: true,
+        initial_error: EstimateOffset::default(),
+    };
+    let paper = "EHGO, paper gains (ε = 0.06, α = (3, 2), β = (6, 11, 6))";
     vec![
-        (
-            "EHGO, paper gains (ε = 0.06, α = (3, 2), β = (6, 11, 6))",
-            ResolvedObserver::observer(
-                "ehgo",
-                EhgoConfig {
-                    epsilon: PerJoint::All(0.06),
-                    alpha: vec![3.0, 2.0],
-                    beta: vec![6.0, 11.0, 6.0],
-                    initial_error: none(),
-                },
-            ),
-            true,
-        ),
+        (paper, ResolvedObserver::observer("ehgo", ehgo(0.06)), true),
         (
             "EHGO, ε = 0.02",
-            ResolvedObserver::observer(
-                "ehgo",
-                EhgoConfig {
-                    epsilon: PerJoint::All(0.02),
-                    alpha: vec![3.0, 2.0],
-                    beta: vec![6.0, 11.0, 6.0],
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("ehgo", ehgo(0.02)),
             true,
         ),
         (
             "HGO (ε = 0.06, α = (3, 2), β = (6, 11))",
-            ResolvedObserver::observer(
-                "hgo",
-                HgoConfig {
-                    epsilon: PerJoint::All(0.06),
-                    alpha: vec![3.0, 2.0],
-                    beta: vec![6.0, 11.0],
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("hgo", HgoConfig::default()),
             false,
         ),
         (
             "Luenberger (poles −16.7, −33.3 1/s)",
-            ResolvedObserver::observer(
-                "luenberger",
-                LuenbergerConfig {
-                    link_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
-                    motor_poles: vec![-1.0 / 0.06, -2.0 / 0.06],
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("luenberger", luenberger),
             false,
         ),
         (
             "EKF (default noise, with σ; P0 position 0.01 rad)",
-            ResolvedObserver::observer(
-                "ekf",
-                EkfConfig {
-                    q: None,
-                    r: None,
-                    // told about the imposed initial position error
-                    p0: Some(vec![0.01, 0.5, 0.5, 0.01]),
-                    disturbance: true,
-                    initial_error: none(),
-                },
-            ),
+            ResolvedObserver::observer("ekf", ekf),
             true,
         ),
     ]

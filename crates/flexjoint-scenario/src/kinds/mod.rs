@@ -10,7 +10,7 @@
 //! same way, without editing flexjoint:
 //!
 //! ```
-//! use flexjoint_core::{ControlInput, Controller};
+//! use flexjoint_core::{ControlInput, Controller, Error};
 //! use flexjoint_scenario::{BuildContext, ControllerKind, PerJoint, Registry, ScenarioError};
 //! use nalgebra::DVector;
 //! use serde::{Deserialize, Serialize};
@@ -27,8 +27,9 @@
 //! impl Controller for HoldController {
 //!     fn dof(&self) -> usize { self.0.len() }
 //!     fn reset(&mut self) {}
-//!     fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) {
+//!     fn compute(&mut self, _: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
 //!         tau.copy_from(&self.0);
+//!         Ok(())
 //!     }
 //! }
 //!
@@ -59,6 +60,24 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use crate::per_joint::PerJoint;
 use crate::{InFile, ScenarioError};
 
+/// Declares a family of built-in kinds, one line per file:
+/// `module { Config => "kind", … }` declares `module.rs`, re-exports its
+/// public items and registers each `Config` under its `kind` string with
+/// `Registry::$register` in the family's `register` function.
+macro_rules! builtin_kinds {
+    ($register:ident; $($module:ident { $($config:ident => $name:literal),+ $(,)? }),+ $(,)?) => {
+        $(
+            mod $module;
+            pub use $module::*;
+        )+
+
+        /// Registers every built-in kind of this family.
+        pub(super) fn register(r: &mut super::Registry) {
+            $($(r.$register::<$config>($name);)+)+
+        }
+    };
+}
+
 mod controllers;
 mod observers;
 
@@ -67,8 +86,8 @@ pub use controllers::{
     ProjectionConfig,
 };
 pub use observers::{
-    DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig, LuenbergerConfig,
-    NoObserverConfig,
+    model_based, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
+    HighGainConfig, LuenbergerConfig, NoObserverConfig,
 };
 
 /// A component table as written in a scenario: its `kind` and the rest of
@@ -331,12 +350,24 @@ pub trait ControllerKind: fmt::Debug + Send + Sync + 'static {
 /// Register it with [`Registry::register_observer`].
 pub trait ObserverKind: fmt::Debug + Send + Sync + 'static {
     /// Builds the observer the loop runs; `None` means exact state
-    /// feedback (no observer).
+    /// feedback (no observer). By default the kind's
+    /// [`ObserverKind::state_observer`] with its
+    /// [`ObserverKind::initial_error`] imposed after the reset
+    /// ([`model_based`]); a kind that is not model-based implements this
+    /// itself.
     ///
     /// # Errors
     /// [`ScenarioError::Invalid`] (or [`ScenarioError::Component`]) naming
     /// the key and value of an invalid setting.
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError>;
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
+        model_based(self, self.initial_error(), ctx)
+    }
+
+    /// The initial estimation error imposed on a model-based observer
+    /// after its reset (none by default).
+    fn initial_error(&self) -> Option<&EstimateOffset> {
+        None
+    }
 
     /// The observer as a model-based state observer on `ctx.model_robot`,
     /// for analyses that linearise its error dynamics; `None` for kinds

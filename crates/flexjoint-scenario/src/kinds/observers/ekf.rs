@@ -1,11 +1,10 @@
 //! `[observer] kind = "ekf"`: an extended Kalman filter on the full
 //! flexible model.
 
-use flexjoint_core::Observer;
 use flexjoint_observers::{Ekf, EkfNoise, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{with_offset, EstimateOffset};
+use super::EstimateOffset;
 use flexjoint_analysis::format::vec_str;
 use flexjoint_analysis::Finding;
 
@@ -43,11 +42,8 @@ fn yes() -> bool {
 }
 
 impl ObserverKind for EkfConfig {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        let obs = self
-            .state_observer(ctx)?
-            .map(|o| with_offset(o, &self.initial_error, ctx));
-        obs.transpose()
+    fn initial_error(&self) -> Option<&EstimateOffset> {
+        Some(&self.initial_error)
     }
 
     /// The default measurement noise comes from the encoders.

@@ -1,11 +1,10 @@
 //! `[observer] kind = "luenberger"`: a Luenberger observer on the model
 //! linearised at the initial state.
 
-use flexjoint_core::Observer;
 use flexjoint_observers::{Luenberger, LuenbergerPoles, StateObserver};
 use serde::{Deserialize, Serialize};
 
-use super::{with_offset, EstimateOffset};
+use super::EstimateOffset;
 use flexjoint_analysis::format::{g, vec_str};
 use flexjoint_analysis::Finding;
 
@@ -32,11 +31,8 @@ fn default_poles() -> Vec<f64> {
 }
 
 impl ObserverKind for LuenbergerConfig {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Option<Box<dyn Observer>>, ScenarioError> {
-        let obs = self
-            .state_observer(ctx)?
-            .map(|o| with_offset(o, &self.initial_error, ctx));
-        obs.transpose()
+    fn initial_error(&self) -> Option<&EstimateOffset> {
+        Some(&self.initial_error)
     }
 
     /// Linearised at `ctx.initial` (velocities taken as zero) and designed
