@@ -211,6 +211,51 @@ pub fn check_motor_friction(
     Ok(())
 }
 
+/// The motor-side Coulomb friction of every joint of a plant,
+/// `f_c,i tanh(θ̇_i / v_m,i)` ([`motor_coulomb_friction`]): levels `f_c`
+/// (N·m) and smoothing velocities `v_m` (rad/s). Zero by default.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorFriction {
+    /// Levels `f_c,i ≥ 0`, N·m.
+    pub coulomb: nalgebra::DVector<f64>,
+    /// Smoothing velocities `v_m,i > 0`, rad/s.
+    pub smoothing: nalgebra::DVector<f64>,
+}
+
+impl MotorFriction {
+    /// No motor friction on `n` joints (`f_c = 0`, `v_m = 1`).
+    #[must_use]
+    pub fn none(n: usize) -> Self {
+        Self {
+            coulomb: nalgebra::DVector::zeros(n),
+            smoothing: nalgebra::DVector::from_element(n, 1.0),
+        }
+    }
+
+    /// Sets the levels and smoothing velocities of the joints `names`.
+    ///
+    /// # Errors
+    /// As [`check_motor_friction`]; nothing is changed then.
+    pub fn set(
+        &mut self,
+        names: &[String],
+        coulomb: &nalgebra::DVector<f64>,
+        smoothing: &nalgebra::DVector<f64>,
+    ) -> Result<(), Error> {
+        check_motor_friction(names, coulomb, smoothing)?;
+        self.coulomb.copy_from(coulomb);
+        self.smoothing.copy_from(smoothing);
+        Ok(())
+    }
+
+    /// The friction torque of joint `i` at motor velocity `thetad`.
+    #[inline]
+    #[must_use]
+    pub fn torque(&self, i: usize, thetad: f64) -> f64 {
+        motor_coulomb_friction(self.coulomb[i], self.smoothing[i], thetad)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

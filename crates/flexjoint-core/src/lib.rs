@@ -53,7 +53,7 @@ mod state;
 mod traits;
 
 pub use error::Error;
-pub use friction::{check_motor_friction, motor_coulomb_friction, Stribeck};
+pub use friction::{check_motor_friction, motor_coulomb_friction, MotorFriction, Stribeck};
 pub use joint::{JointParams, Transmission};
 pub use state::{ControlInput, Estimate, FlexState, Measurement, ReferenceSample};
 pub use traits::{Controller, Observer, Plant, Trajectory};

@@ -3,7 +3,7 @@
 use std::cell::Cell;
 use std::rc::Rc;
 
-use flexjoint_core::{Error, FlexState, JointParams, Plant};
+use flexjoint_core::{Error, FlexState, JointParams, MotorFriction, Plant};
 use flexjoint_model::{JointKind, Robot, ValueError};
 use nalgebra::{DVector, Vector3};
 use rapier3d_f64::math::{Pose, Vector};
@@ -138,8 +138,7 @@ pub struct RapierPlant {
     tau: DVector<f64>,
     link_disturbance: DVector<f64>,
     motor_disturbance: DVector<f64>,
-    motor_coulomb: DVector<f64>,
-    motor_smoothing: DVector<f64>,
+    motor_friction: MotorFriction,
     /// Spring torques `K (θ/N − q)` of the current rapier step.
     springs: DVector<f64>,
     /// Body forces of the contacts at the current state: (body, force, point).
@@ -293,8 +292,7 @@ impl RapierPlant {
             tau: DVector::zeros(n),
             link_disturbance: DVector::zeros(n),
             motor_disturbance: DVector::zeros(n),
-            motor_coulomb: DVector::zeros(n),
-            motor_smoothing: DVector::from_element(n, 1.0),
+            motor_friction: MotorFriction::none(n),
             springs: DVector::zeros(n),
             contact_forces: Vec::new(),
             reading: ContactReading::default(),
@@ -422,14 +420,11 @@ impl RapierPlant {
         fc: &DVector<f64>,
         vm: &DVector<f64>,
     ) -> Result<(), Error> {
-        flexjoint_core::check_motor_friction(&self.names, fc, vm)?;
-        self.motor_coulomb.copy_from(fc);
-        self.motor_smoothing.copy_from(vm);
-        Ok(())
+        self.motor_friction.set(&self.names, fc, vm)
     }
 
     fn motor_friction(&self, i: usize, thd: f64) -> f64 {
-        flexjoint_core::motor_coulomb_friction(self.motor_coulomb[i], self.motor_smoothing[i], thd)
+        self.motor_friction.torque(i, thd)
     }
 
     /// Reads q, q̇ from the multibody into the state (θ = N q for rigid

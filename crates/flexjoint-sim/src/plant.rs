@@ -1,6 +1,6 @@
 //! The native flexible-joint plant, paper eq. (1).
 
-use flexjoint_core::{motor_coulomb_friction, Error, FlexState, Plant, Transmission};
+use flexjoint_core::{Error, FlexState, MotorFriction, Plant, Transmission};
 use flexjoint_model::{kinetic_energy, mass_matrix_and_bias, potential_energy, Data, Robot};
 use nalgebra::{DMatrix, DVector};
 
@@ -39,8 +39,7 @@ pub struct FlexibleDynamics {
     tau: DVector<f64>,
     link_disturbance: DVector<f64>,
     motor_disturbance: DVector<f64>,
-    motor_coulomb: DVector<f64>,
-    motor_smoothing: DVector<f64>,
+    motor_friction: MotorFriction,
     q: DVector<f64>,
     qd: DVector<f64>,
     m: DMatrix<f64>,
@@ -56,7 +55,7 @@ impl FlexibleDynamics {
     /// `thd`, `f_c tanh(θ̇ / v_m)` (opposes the motion when subtracted).
     #[inline]
     fn motor_friction(&self, i: usize, thd: f64) -> f64 {
-        motor_coulomb_friction(self.motor_coulomb[i], self.motor_smoothing[i], thd)
+        self.motor_friction.torque(i, thd)
     }
 }
 
@@ -195,8 +194,7 @@ impl NativePlant {
             tau: DVector::zeros(n),
             link_disturbance: DVector::zeros(n),
             motor_disturbance: DVector::zeros(n),
-            motor_coulomb: DVector::zeros(n),
-            motor_smoothing: DVector::from_element(n, 1.0),
+            motor_friction: MotorFriction::none(n),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
@@ -266,17 +264,14 @@ impl NativePlant {
         fc: &DVector<f64>,
         vm: &DVector<f64>,
     ) -> Result<(), Error> {
-        flexjoint_core::check_motor_friction(&self.names, fc, vm)?;
-        self.sys.motor_coulomb.copy_from(fc);
-        self.sys.motor_smoothing.copy_from(vm);
-        Ok(())
+        self.sys.motor_friction.set(&self.names, fc, vm)
     }
 
     /// Motor-side Coulomb friction levels `f_c` (N·m) and smoothing
     /// velocities `v_m` (rad/s).
     #[must_use]
-    pub fn motor_friction(&self) -> (&DVector<f64>, &DVector<f64>) {
-        (&self.sys.motor_coulomb, &self.sys.motor_smoothing)
+    pub fn motor_friction(&self) -> &MotorFriction {
+        &self.sys.motor_friction
     }
 
     /// Evaluates the right-hand side of the model at `state` with the motor
