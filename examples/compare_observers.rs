@@ -98,7 +98,8 @@ fn replay(
         let keep = run == 0;
         let mut est = Vec::with_capacity(if keep { rec.y.len() } else { 0 });
         let start = Instant::now();
-        match cand {
+        // reset, then (model-based only) the imposed initial error
+        let o: &mut dyn Observer = match cand {
             Candidate::Model(o) => {
                 o.reset(&rec.y[0]);
                 if let Some((dq, dqd)) = offset {
@@ -107,27 +108,20 @@ fn replay(
                     e.qd += dqd;
                     o.set_estimate(&e);
                 }
-                if keep {
-                    est.push(o.estimate().clone());
-                }
-                for k in 1..rec.y.len() {
-                    o.update(&rec.y[k], &rec.tau[k - 1], dt);
-                    if keep {
-                        est.push(o.estimate().clone());
-                    }
-                }
+                o.as_mut()
             }
             Candidate::Difference(o) => {
                 o.reset(&rec.y[0]);
-                if keep {
-                    est.push(o.estimate().clone());
-                }
-                for k in 1..rec.y.len() {
-                    o.update(&rec.y[k], &rec.tau[k - 1], dt);
-                    if keep {
-                        est.push(o.estimate().clone());
-                    }
-                }
+                o.as_mut()
+            }
+        };
+        if keep {
+            est.push(o.estimate().clone());
+        }
+        for k in 1..rec.y.len() {
+            o.update(&rec.y[k], &rec.tau[k - 1], dt);
+            if keep {
+                est.push(o.estimate().clone());
             }
         }
         let el = start.elapsed().as_secs_f64();

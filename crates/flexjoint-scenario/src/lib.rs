@@ -39,7 +39,7 @@ pub use kinds::{
     ControllerKind, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation,
     ExactConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig, NoObserverConfig,
     ObserverKind, OpenLoopConfig, PdConfig, ProjectionConfig, Registry, Resolved,
-    ResolvedController, ResolvedObserver,
+    ResolvedController, ResolvedObserver, StateObserverResult,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series};

@@ -375,10 +375,7 @@ pub trait ObserverKind: fmt::Debug + Send + Sync + 'static {
     ///
     /// # Errors
     /// As [`ObserverKind::build`].
-    fn state_observer(
-        &self,
-        ctx: &BuildContext<'_>,
-    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+    fn state_observer(&self, ctx: &BuildContext<'_>) -> StateObserverResult {
         let _ = ctx;
         Ok(None)
     }
@@ -524,6 +521,11 @@ impl Resolved<dyn ObserverKind> {
         }))
     }
 }
+
+/// What [`ObserverKind::state_observer`] returns: the model-based state
+/// observer of a kind, `None` for kinds that are not model-based, or the
+/// error of an invalid setting.
+pub type StateObserverResult = Result<Option<Box<dyn StateObserver>>, ScenarioError>;
 
 /// A resolved `[controller]` table.
 pub type ResolvedController = Resolved<dyn ControllerKind>;

@@ -1,15 +1,14 @@
 //! `[observer] kind = "ekf"`: an extended Kalman filter on the full
 //! flexible model.
 
-use flexjoint_observers::{Ekf, EkfNoise, StateObserver};
+use flexjoint_observers::{Ekf, EkfNoise};
 use serde::{Deserialize, Serialize};
 
 use super::EstimateOffset;
 use flexjoint_analysis::format::vec_str;
 use flexjoint_analysis::Finding;
 
-use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
-use crate::ScenarioError;
+use crate::kinds::{StateObserverResult, BuildContext, CheckContext, Estimation, ObserverKind};
 
 /// Settings of the extended Kalman filter.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,10 +46,7 @@ impl ObserverKind for EkfConfig {
     }
 
     /// The default measurement noise comes from the encoders.
-    fn state_observer(
-        &self,
-        ctx: &BuildContext<'_>,
-    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+    fn state_observer(&self, ctx: &BuildContext<'_>) -> StateObserverResult {
         let sensors = ctx.sensors;
         let cfg_s = sensors.config();
         let link_res = sensors

@@ -1,13 +1,13 @@
 //! `[observer] kind = "ehgo"` (extended high-gain observer, paper eq. 6,
 //! with σ̂) and `kind = "hgo"` (without the extended state).
 
-use flexjoint_observers::{HighGain, HighGainGains, StateObserver};
+use flexjoint_observers::{HighGain, HighGainGains};
 use serde::{Deserialize, Serialize};
 
 use super::EstimateOffset;
 use flexjoint_analysis::Finding;
 
-use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
+use crate::kinds::{StateObserverResult, BuildContext, CheckContext, Estimation, ObserverKind};
 use crate::per_joint::PerJoint;
 use crate::ScenarioError;
 
@@ -93,10 +93,7 @@ impl<const EXTENDED: bool> ObserverKind for HighGainConfig<EXTENDED> {
         Some(&self.initial_error)
     }
 
-    fn state_observer(
-        &self,
-        ctx: &BuildContext<'_>,
-    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+    fn state_observer(&self, ctx: &BuildContext<'_>) -> StateObserverResult {
         let g = gains(&self.epsilon, &self.alpha, &self.beta, ctx)?;
         let m = ctx.model_robot;
         let obs = if EXTENDED {

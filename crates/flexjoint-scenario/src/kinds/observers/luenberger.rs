@@ -1,14 +1,14 @@
 //! `[observer] kind = "luenberger"`: a Luenberger observer on the model
 //! linearised at the initial state.
 
-use flexjoint_observers::{Luenberger, LuenbergerPoles, StateObserver};
+use flexjoint_observers::{Luenberger, LuenbergerPoles};
 use serde::{Deserialize, Serialize};
 
 use super::EstimateOffset;
 use flexjoint_analysis::format::{g, vec_str};
 use flexjoint_analysis::Finding;
 
-use crate::kinds::{BuildContext, CheckContext, Estimation, ObserverKind};
+use crate::kinds::{StateObserverResult, BuildContext, CheckContext, Estimation, ObserverKind};
 use crate::ScenarioError;
 
 /// Settings of the Luenberger observer.
@@ -37,10 +37,7 @@ impl ObserverKind for LuenbergerConfig {
 
     /// Linearised at `ctx.initial` (velocities taken as zero) and designed
     /// for the control period.
-    fn state_observer(
-        &self,
-        ctx: &BuildContext<'_>,
-    ) -> Result<Option<Box<dyn StateObserver>>, ScenarioError> {
+    fn state_observer(&self, ctx: &BuildContext<'_>) -> StateObserverResult {
         let pair = |v: &Vec<f64>, name: &str| -> Result<[f64; 2], ScenarioError> {
             <[f64; 2]>::try_from(v.as_slice())
                 .map_err(|_| ctx.invalid(name, format!("expected 2 poles (1/s), got {}", v.len())))
