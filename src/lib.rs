@@ -70,8 +70,7 @@
 //! let mut sensors = Sensors::new(&robot.model, encoders, 1)?;
 //! let mut observer = FiniteDifference::new(n);
 //! let mut controller = PdGravity::new(
-//!     robot.model.clone(),
-//!     robot.joints.clone(),
+//!     &robot,
 //!     dvector![2.5e-3, 1.95e-3, 5.0e-3], // kp, N·m/rad, motor side
 //!     dvector![2.3e-4, 5.9e-5, 7.5e-5],  // kd, N·m·s/rad
 //!     PdMode::Tracking,

@@ -254,8 +254,9 @@ pub fn describe_toml_error(text: &str, e: &toml::de::Error) -> String {
     }
 }
 
-/// Names a byte offset of a TOML text as `line L, column C (`<text of the
-/// line>`)`, the location part of [`describe_toml_error`].
+/// Names a byte offset of a TOML text as ``line L, column C (`…`)``, the
+/// dots standing for the text of that line: the location part of
+/// [`describe_toml_error`].
 #[must_use]
 pub fn describe_location(text: &str, offset: usize) -> String {
     let mut start = offset.min(text.len());
