@@ -26,7 +26,10 @@
 //! Above `flexjoint-core` (for the joint parameters) and below everything
 //! that needs the link-side dynamics: `flexjoint-sim`, `flexjoint-observers`,
 //! `flexjoint-control`, `flexjoint-rapier`, the identification and the
-//! scenario layer. It reads URDF with urdf-rs and robot files with toml.
+//! scenario layer. It reads URDF with urdf-rs ([`parse_urdf`]: link
+//! children in any order, nesting capped at [`MAX_XML_DEPTH`] levels) and
+//! robot files with toml; every input file is read with
+//! [`read_input_file`] (regular files of at most [`MAX_INPUT_FILE_BYTES`]).
 //!
 //! # Example
 //! ```no_run
@@ -47,6 +50,7 @@ mod coriolis;
 mod crba;
 mod data;
 mod error;
+mod input;
 mod kinematics;
 pub mod linalg;
 mod model;
@@ -56,15 +60,19 @@ mod rnea;
 mod robot;
 pub mod spatial;
 mod urdf;
+mod xml;
 
 pub use base::{base_regressor, parameter_names, BaseParameters, SplitMix64, PARAMETER_SUFFIXES};
 pub use coriolis::coriolis_matrix;
 pub use crba::{crba, mass_matrix_and_bias};
 pub use data::Data;
 pub use error::ModelError;
+pub use input::{read_input_file, read_input_file_with_limit, MAX_INPUT_FILE_BYTES};
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
 pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
 pub use per_joint::PerJoint;
 pub use regressor::{regressor, regressor_products, regressor_products_and_gravity};
 pub use rnea::{gravity, rnea};
 pub use robot::{describe_location, describe_toml_error, JointEntry, LinkEntry, Robot, RobotFile};
+pub use urdf::parse_urdf;
+pub use xml::MAX_XML_DEPTH;

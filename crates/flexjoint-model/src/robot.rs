@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::urdf::one_line;
-use crate::{Model, ModelError};
+use crate::{read_input_file, Model, ModelError};
 
 /// A robot: its rigid-body [`Model`] and one [`JointParams`] per generalized
 /// coordinate.
@@ -151,17 +151,16 @@ impl RobotFile {
         })
     }
 
-    /// Reads a robot TOML file.
+    /// Reads a robot TOML file with [`read_input_file`] (a regular file of
+    /// at most 16 MiB).
     ///
     /// # Errors
-    /// [`ModelError::Io`] for an unreadable file, else as
+    /// [`ModelError::Io`] for an unreadable file (missing, not a regular
+    /// file, too large, not UTF-8), else as
     /// [`RobotFile::from_toml_str`].
     pub fn read(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = read_input_file(path, "robot file")?;
         Self::from_toml_str(&text, path)
     }
 
@@ -280,19 +279,19 @@ pub fn describe_location(text: &str, offset: usize) -> String {
 
 impl Robot {
     /// Reads a robot TOML file, or a URDF file (by the `.urdf` extension,
-    /// or content starting with `<`).
+    /// or content starting with `<`). Both files, the robot file and the
+    /// URDF it names, are read with [`read_input_file`] (regular files of
+    /// at most 16 MiB).
     ///
     /// # Errors
-    /// [`ModelError`] naming the file and element: unreadable file,
+    /// [`ModelError`] naming the file and element: unreadable file (missing,
+    /// not a regular file, too large, not UTF-8),
     /// malformed TOML or URDF, unknown keys, flexible parameters for a joint
     /// the URDF does not have (or a fixed one), non-positive K, N or J.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: shown.clone(),
-            source,
-        })?;
+        let text = read_input_file(path, "robot file")?;
         let is_urdf = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("urdf"))

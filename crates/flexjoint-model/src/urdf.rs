@@ -7,10 +7,42 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::model::{check_inertia, Body, JointKind, JointLimits};
 use crate::spatial::{rpy_matrix, RigidInertia};
-use crate::{Model, ModelError};
+use crate::xml::{check_depth, group_link_children, MAX_XML_DEPTH};
+use crate::{read_input_file, Model, ModelError};
+
+/// Parses URDF text with urdf-rs; `source` names it in errors (a file
+/// name).
+///
+/// Before urdf-rs reads the text:
+/// - a document whose elements nest deeper than
+///   [`MAX_XML_DEPTH`](crate::MAX_XML_DEPTH) levels is refused (the XML
+///   reader under urdf-rs would overflow the stack);
+/// - the children of every `<link>` are grouped as urdf-rs needs them
+///   (the `<inertial>`, then the `<visual>` elements, then the
+///   `<collision>` elements, each in file order), so that they may come in
+///   any order, as the URDF specification allows.
+///
+/// # Errors
+/// [`ModelError::Parse`] for malformed XML or URDF, with one line
+/// `source: XML nested deeper than 64 levels (line L)` for a document
+/// nested too deep; [`ModelError::Invalid`] for an unknown joint type
+/// (naming the joint and the line) or a link with more than one
+/// `<inertial>`.
+pub fn parse_urdf(xml: &str, source: &str) -> Result<urdf_rs::Robot, ModelError> {
+    check_depth(xml, MAX_XML_DEPTH, source)?;
+    let grouped = group_link_children(xml, source)?;
+    urdf_rs::read_from_string(&grouped).map_err(|e| {
+        let message = one_line(&e.to_string());
+        unknown_joint_type(xml, &message, source).unwrap_or_else(|| ModelError::Parse {
+            path: source.to_owned(),
+            message: format!("malformed URDF: {message}"),
+        })
+    })
+}
 
 impl Model {
-    /// Loads a fixed-base kinematic tree from a URDF file.
+    /// Loads a fixed-base kinematic tree from a URDF file, read with
+    /// [`read_input_file`] (a regular file of at most 16 MiB).
     ///
     /// See [`Model::from_urdf_str`] for what is accepted.
     ///
@@ -19,12 +51,8 @@ impl Model {
     /// [`Model::from_urdf_str`].
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let shown = path.display().to_string();
-        let xml = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: shown.clone(),
-            source,
-        })?;
-        Self::from_urdf_str(&xml, &shown)
+        let xml = read_input_file(path, "URDF")?;
+        Self::from_urdf_str(&xml, &path.display().to_string())
     }
 
     /// Builds a model from URDF text; `source` names it in errors (a file
@@ -33,25 +61,23 @@ impl Model {
     /// Accepted: `revolute`, `continuous`, `prismatic` and `fixed` joints in
     /// a tree with one root link and any branching; joint origins with `xyz`
     /// and `rpy`; any non-zero axis (normalised); `<inertial>` with origin,
-    /// mass and full inertia tensor. Links attached by fixed joints are
+    /// mass and full inertia tensor. The `<inertial>`, `<visual>` and
+    /// `<collision>` elements of a link may come in any order (see
+    /// [`parse_urdf`]). Links attached by fixed joints are
     /// merged into the moving body they hang from (links fixed to the root
     /// are part of the base and carry no dynamics). Generalized coordinates
     /// are numbered depth-first from the root, children in file order.
     ///
     /// # Errors
-    /// [`ModelError::Parse`] for malformed XML, [`ModelError::Invalid`] for
+    /// [`ModelError::Parse`] for malformed XML or elements nested deeper
+    /// than [`MAX_XML_DEPTH`](crate::MAX_XML_DEPTH) levels,
+    /// [`ModelError::Invalid`] for
     /// floating/planar/spherical joints, a zero axis, missing links, a link
-    /// with two parents, a kinematic cycle or several roots, a moving body
-    /// without positive mass, or an inertia that is not positive definite or
-    /// violates the triangle inequality.
+    /// with two parents or two inertials, a kinematic cycle or several
+    /// roots, a moving body without positive mass, or an inertia that is not
+    /// positive definite or violates the triangle inequality.
     pub fn from_urdf_str(xml: &str, source: &str) -> Result<Self, ModelError> {
-        let robot = urdf_rs::read_from_string(xml).map_err(|e| {
-            let message = one_line(&e.to_string());
-            unknown_joint_type(xml, &message, source).unwrap_or_else(|| ModelError::Parse {
-                path: source.to_owned(),
-                message: format!("malformed URDF: {message}"),
-            })
-        })?;
+        let robot = parse_urdf(xml, source)?;
         build(&robot, source)
     }
 }
