@@ -113,7 +113,8 @@ pub fn is_robot_toml(path: &Path) -> bool {
     {
         return false;
     }
-    std::fs::read_to_string(path).is_ok_and(|t| !t.trim_start().starts_with('<'))
+    flexjoint_model::read_input_file(path, "robot file")
+        .is_ok_and(|t| !t.trim_start().starts_with('<'))
 }
 
 #[cfg(test)]

@@ -719,3 +719,85 @@ fn identify_reports_a_joint_that_never_moves_as_unidentifiable() {
     // the excitation record is kept
     assert!(d.join("out/excitation.csv").exists());
 }
+
+/// Runs the binary with `args`, killing it and failing the test when it
+/// has not finished after `limit`: a hang must fail, not block.
+fn run_within(args: &[&str], limit: std::time::Duration) -> Output {
+    use std::process::Stdio;
+    let start = std::time::Instant::now();
+    let mut child = Cli::new(BIN)
+        .command()
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("flexjoint {args:?} did not finish within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+const FEW_SECONDS: std::time::Duration = std::time::Duration::from_secs(10);
+
+#[cfg(unix)]
+#[test]
+fn special_files_exit_2_promptly_naming_the_path() {
+    let out = run_within(&["check", "/dev/zero"], FEW_SECONDS);
+    assert_input_error(&out, &["/dev/zero", "character device, not a regular file"]);
+    let out = run_within(&["inspect", "/dev/zero", "--q=0"], FEW_SECONDS);
+    assert_input_error(&out, &["/dev/zero", "character device, not a regular file"]);
+    let d = dir("special-files");
+    let out = run_within(&["check", d.to_str().unwrap()], FEW_SECONDS);
+    assert_input_error(
+        &out,
+        &[d.to_str().unwrap(), "directory, not a regular file"],
+    );
+    let fifo = d.join("pipe.toml");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    assert!(made.is_ok_and(|s| s.success()), "mkfifo failed");
+    for args in [
+        vec!["check", fifo.to_str().unwrap()],
+        vec!["inspect", fifo.to_str().unwrap(), "--q=0"],
+        vec!["run", fifo.to_str().unwrap(), "--out", d.to_str().unwrap()],
+    ] {
+        let out = run_within(&args, FEW_SECONDS);
+        assert_input_error(
+            &out,
+            &["pipe.toml", "named pipe (FIFO), not a regular file"],
+        );
+    }
+}
+
+#[test]
+fn deeply_nested_urdf_named_by_a_robot_file_exits_2_naming_the_urdf() {
+    let d = dir("deep-urdf");
+    let levels = 20_000;
+    let deep = pendulum_urdf().replace(
+        "</robot>",
+        &format!("{}{}</robot>", "<a>".repeat(levels), "</a>".repeat(levels)),
+    );
+    let urdf = write(&d, "deep.urdf", &deep);
+    let robot = write(&d, "deep.toml", "urdf = \"deep.urdf\"\n");
+    let message = "XML nested deeper than 64 levels (line 10)";
+    let out = run_within(&["inspect", robot.to_str().unwrap(), "--q=0"], FEW_SECONDS);
+    assert_input_error(&out, &[urdf.to_str().unwrap(), message]);
+    let out = run_within(&["inspect", urdf.to_str().unwrap(), "--q=0"], FEW_SECONDS);
+    assert_input_error(&out, &[urdf.to_str().unwrap(), message]);
+    // a scenario whose robot file names the URDF
+    let text = std::fs::read_to_string(shipped_scenario("closed_loop.toml"))
+        .unwrap()
+        .replace(
+            "robot = \"../rcmm.toml\"",
+            &format!("robot = {:?}", robot.to_str().unwrap()),
+        );
+    let scenario = write(&d, "scenario.toml", &text);
+    let out = run_within(&["check", scenario.to_str().unwrap()], FEW_SECONDS);
+    assert_input_error(&out, &[urdf.to_str().unwrap(), message]);
+}

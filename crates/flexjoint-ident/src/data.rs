@@ -60,8 +60,9 @@ impl Record {
     /// sampling.
     pub fn read_csv(path: &Path, joints: &[String]) -> Result<Self, IdentError> {
         let shown = path.display();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| IdentError::Input(format!("{shown}: cannot read file: {e}")))?;
+        // a regular file of at most 1 GiB (records are far larger than robot files)
+        let text = flexjoint_model::read_input_file_with_limit(path, "data file", 1 << 30)
+            .map_err(|e| IdentError::Input(e.to_string()))?;
         let mut lines = text.lines();
         let header: Vec<String> = lines
             .next()

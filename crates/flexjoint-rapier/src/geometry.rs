@@ -43,8 +43,9 @@ impl std::fmt::Debug for LinkCollider {
 /// otherwise the `urdf` key of the robot TOML, relative to it.
 ///
 /// # Errors
-/// [`RapierError::Config`] when the file cannot be read or has no `urdf`
-/// key.
+/// [`RapierError::Config`] when the file cannot be read (with
+/// [`flexjoint_model::read_input_file`]: a regular file of at most 16 MiB)
+/// or has no `urdf` key.
 pub fn urdf_path(robot_file: &Path) -> Result<PathBuf, RapierError> {
     let shown = robot_file.display();
     if robot_file
@@ -53,8 +54,8 @@ pub fn urdf_path(robot_file: &Path) -> Result<PathBuf, RapierError> {
     {
         return Ok(robot_file.to_path_buf());
     }
-    let text = std::fs::read_to_string(robot_file)
-        .map_err(|e| RapierError::Config(format!("{shown}: cannot read file: {e}")))?;
+    let text = flexjoint_model::read_input_file(robot_file, "robot file")
+        .map_err(|e| RapierError::Config(e.to_string()))?;
     if text.trim_start().starts_with('<') {
         return Ok(robot_file.to_path_buf());
     }
@@ -68,7 +69,8 @@ pub fn urdf_path(robot_file: &Path) -> Result<PathBuf, RapierError> {
 }
 
 /// Reads the `<collision>` elements of `urdf` (XML text, named `source` in
-/// errors) and attaches each to the moving body of `model` whose link it
+/// errors, parsed with [`flexjoint_model::parse_urdf`]: the children of a
+/// link may come in any order) and attaches each to the moving body of `model` whose link it
 /// belongs to, through any fixed joints. Shapes on links fixed to the root
 /// are skipped (they never move and nothing in the plant collides with
 /// them).
@@ -77,15 +79,16 @@ pub fn urdf_path(robot_file: &Path) -> Result<PathBuf, RapierError> {
 /// cuboid, cylinder, capsule, ball).
 ///
 /// # Errors
-/// [`RapierError::Config`] for malformed XML, a mesh geometry, or a
+/// [`RapierError::Config`] for malformed XML (or XML nested deeper than
+/// [`flexjoint_model::MAX_XML_DEPTH`] levels), a mesh geometry, or a
 /// non-positive or non-finite dimension, naming the link.
 pub fn link_colliders(
     model: &Model,
     urdf: &str,
     source: &str,
 ) -> Result<Vec<LinkCollider>, RapierError> {
-    let robot = urdf_rs::read_from_string(urdf)
-        .map_err(|e| RapierError::Config(format!("{source}: malformed URDF: {e}")))?;
+    let robot = flexjoint_model::parse_urdf(urdf, source)
+        .map_err(|e| RapierError::Config(e.to_string()))?;
     // parent link and fixed transform of every link hanging on a fixed joint
     let mut fixed_parent: HashMap<&str, (&str, Matrix3<f64>, Vector3<f64>)> = HashMap::new();
     for j in &robot.joints {

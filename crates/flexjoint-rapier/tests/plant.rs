@@ -344,3 +344,37 @@ fn unsupported_or_invalid_collision_geometry_is_an_error_naming_the_link() {
         assert_eq!(link_colliders(&model, &urdf, "r.urdf").unwrap().len(), 1);
     }
 }
+
+#[test]
+fn collisions_interleaved_with_visuals_and_the_inertial_are_all_read() {
+    let shape = |element: &str, name: &str| {
+        format!(
+            r#"<{element} name="{name}"><geometry><sphere radius="0.02"/></geometry></{element}>"#
+        )
+    };
+    let urdf = format!(
+        r#"<robot name="r">
+          <link name="base"/>
+          <link name="arm">
+            {}{}
+            <inertial><mass value="1"/>
+              <inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>
+            {}{}
+          </link>
+          <joint name="j" type="continuous">
+            <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+          </joint>
+        </robot>"#,
+        shape("collision", "c1"),
+        shape("visual", "v1"),
+        shape("collision", "c2"),
+        shape("visual", "v2"),
+    );
+    let model = Model::from_urdf_str(&urdf, "r.urdf").unwrap();
+    let names: Vec<String> = link_colliders(&model, &urdf, "r.urdf")
+        .unwrap()
+        .into_iter()
+        .map(|c| c.name)
+        .collect();
+    assert_eq!(names, ["c1", "c2"]);
+}

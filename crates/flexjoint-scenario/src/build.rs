@@ -381,8 +381,8 @@ fn rapier_plant(
 ) -> Result<RapierPlant, ScenarioError> {
     let err = |e: flexjoint_rapier::RapierError| input(format!("{source}: {e}"));
     let urdf_file = urdf_path(robot_path).map_err(err)?;
-    let urdf = std::fs::read_to_string(&urdf_file)
-        .map_err(|e| input(format!("{}: cannot read file: {e}", urdf_file.display())))?;
+    let urdf =
+        flexjoint_model::read_input_file(&urdf_file, "URDF").map_err(|e| input(e.to_string()))?;
     let colliders =
         link_colliders(&robot.model, &urdf, &urdf_file.display().to_string()).map_err(err)?;
     RapierPlant::new(

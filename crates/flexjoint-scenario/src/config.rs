@@ -293,8 +293,8 @@ impl Scenario {
     /// [`ScenarioError::Input`] naming the file and the key or line.
     pub fn from_file(path: &Path, overrides: &[String]) -> Result<(Self, PathBuf), ScenarioError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Input(format!("{shown}: cannot read file: {e}")))?;
+        let text = flexjoint_model::read_input_file(path, "scenario file")
+            .map_err(|e| ScenarioError::Input(e.to_string()))?;
         let s = Self::from_toml_str(&text, &shown, overrides)?;
         Ok((s, path.parent().unwrap_or(Path::new("")).to_path_buf()))
     }
