@@ -62,10 +62,8 @@ impl Record {
     /// is not a number) or [`IdentError::Sampling`] for irregular sampling,
     /// each naming the file.
     pub fn read_csv(path: &Path, joints: &[String]) -> Result<Self, IdentError> {
-        let text = std::fs::read_to_string(path).map_err(|source| IdentError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        // a regular file of at most 1 GiB (records are far larger than robot files)
+        let text = flexjoint_model::read_input_file_with_limit(path, "data file", 1 << 30)?;
         let mut lines = text.lines();
         let header: Vec<String> = lines
             .next()

@@ -411,7 +411,7 @@ fn rapier_plant(
     source: &str,
 ) -> Result<RapierPlant, ScenarioError> {
     let urdf_file = urdf_path(robot_path).in_file(source)?;
-    let urdf = std::fs::read_to_string(&urdf_file).map_err(|e| ScenarioError::io(&urdf_file, e))?;
+    let urdf = flexjoint_model::read_input_file(&urdf_file, "URDF")?;
     let colliders =
         link_colliders(&robot.model, &urdf, &urdf_file.display().to_string()).in_file(source)?;
     RapierPlant::new(

@@ -294,7 +294,7 @@ impl Scenario {
     /// [`Scenario::from_toml_str`].
     pub fn from_file(path: &Path, overrides: &[String]) -> Result<(Self, PathBuf), ScenarioError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::io(path, e))?;
+        let text = flexjoint_model::read_input_file(path, "scenario file")?;
         let s = Self::from_toml_str(&text, &shown, overrides)?;
         Ok((s, path.parent().unwrap_or(Path::new("")).to_path_buf()))
     }
