@@ -389,7 +389,7 @@ mod tests {
         let missing = p.with_extension("absent");
         assert!(matches!(
             Record::read_csv(&missing, &joints),
-            Err(IdentError::Io { .. })
+            Err(IdentError::Model(flexjoint_model::ModelError::Io { .. }))
         ));
     }
 

@@ -591,7 +591,7 @@ mod tests {
         }
         let e = Scenario::from_file(Path::new("/nonexistent/s.toml"), &[]).unwrap_err();
         assert!(
-            matches!(&e, ScenarioError::Io { path, .. } if path == Path::new("/nonexistent/s.toml")),
+            matches!(&e, ScenarioError::Model(flexjoint_model::ModelError::Io { path, .. }) if path == "/nonexistent/s.toml"),
             "{e:?}"
         );
         assert!(std::error::Error::source(&e).is_some());
