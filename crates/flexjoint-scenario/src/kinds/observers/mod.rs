@@ -53,7 +53,7 @@ impl EstimateOffset {
 ///
 /// # Errors
 /// What building the state observer reports, and
-/// [`ScenarioError::Input`] for an offset of the wrong length.
+/// [`ScenarioError::Invalid`] for an offset of the wrong length.
 pub fn model_based<K: ObserverKind + ?Sized>(
     kind: &K,
     offset: Option<&EstimateOffset>,
