@@ -117,6 +117,34 @@ pub fn is_robot_toml(path: &Path) -> bool {
         .is_ok_and(|t| !t.trim_start().starts_with('<'))
 }
 
+/// Checks an output directory given to `option` (e.g. `"--out"`) before
+/// any work: creates it if needed and writes and removes a probe file in
+/// it, so that a run does not compute for hours to fail on its outputs.
+///
+/// # Errors
+/// [`CliError::Input`] naming the option and the path when it exists and
+/// is not a directory, cannot be created, or is not writable.
+pub fn prepare_out_dir(option: &str, path: &Path) -> Result<(), CliError> {
+    let bad = |what: String| CliError::Input(format!("{option} {}: {what}", path.display()));
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_dir() => {
+            return Err(bad(
+                "exists and is not a directory (expected an output directory)".to_owned(),
+            ))
+        }
+        Ok(_) => {}
+        Err(_) => {
+            std::fs::create_dir_all(path)
+                .map_err(|e| bad(format!("cannot create the output directory: {e}")))?;
+        }
+    }
+    let probe = path.join(format!(".flexjoint-write-probe-{}", std::process::id()));
+    std::fs::File::create(&probe)
+        .map_err(|e| bad(format!("cannot write into the output directory: {e}")))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -183,6 +211,24 @@ mod tests {
         );
         assert!(joint_vector("--q", Some(""), &joints, file).is_err());
         assert_eq!(joint_vector("--q", Some(""), &[], file).unwrap().len(), 0);
+    }
+
+    #[test]
+    fn output_directories_are_checked_before_any_work() {
+        let d = std::env::temp_dir().join(format!("flexjoint-out-{}", std::process::id()));
+        let fresh = d.join("a/b");
+        prepare_out_dir("--out", &fresh).unwrap();
+        assert!(fresh.is_dir());
+        assert_eq!(
+            std::fs::read_dir(&fresh).unwrap().count(),
+            0,
+            "probe removed"
+        );
+        let file = d.join("file");
+        std::fs::write(&file, "x").unwrap();
+        let e = prepare_out_dir("--out", &file).unwrap_err().to_string();
+        assert!(e.contains("--out") && e.contains("not a directory"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]

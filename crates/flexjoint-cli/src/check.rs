@@ -14,6 +14,10 @@ pub struct CheckArgs {
     /// Override a scenario value, e.g. `--set control_rate_hz=500` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Accept a scenario above the size limits (more than 1e8 samples or
+    /// 1e10 integrator steps; docs/simulation.md).
+    #[arg(long)]
+    pub allow_large: bool,
 }
 
 /// What `check` found: the text to print and whether an error-level
@@ -34,6 +38,7 @@ pub fn run(a: &CheckArgs) -> Result<CheckOutcome, CliError> {
     let shown = a.scenario.display().to_string();
     let (scenario, dir) = flexjoint_scenario::Scenario::from_file(&a.scenario, &a.set)
         .map_err(|e| CliError::Input(e.to_string()))?;
+    crate::run::check_run_size(&scenario, &shown, a.allow_large)?;
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
     let findings = flexjoint_scenario::check(&mut built);

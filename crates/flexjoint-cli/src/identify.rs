@@ -28,6 +28,7 @@ pub struct IdentifyArgs {
 /// [`CliError::Runtime`] for unidentifiable parameters, a diverged run or
 /// physically invalid estimates (after writing what was computed).
 pub fn run(a: &IdentifyArgs) -> Result<String, CliError> {
+    crate::args::prepare_out_dir("--out", &a.out)?;
     // stage lines only for a person watching (like the progress bar of run)
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let mut stages = |s: &str| {

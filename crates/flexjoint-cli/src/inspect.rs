@@ -111,6 +111,31 @@ pub fn compute(args: &InspectArgs) -> Result<InspectReport, CliError> {
     let cor = coriolis_matrix(model, &mut data, &q, &v)?.clone();
     let g = gravity(model, &mut data, &q)?.clone();
     let tau = rnea(model, &mut data, &q, &v, &a)?.clone();
+    let finite = |m: &[f64]| m.iter().all(|x| x.is_finite());
+    // name the option whose values drive the first non-finite result
+    let overflow = if !finite(mass.as_slice()) {
+        Some(("--q", Some(args.q.as_str()), "mass matrix"))
+    } else if !finite(g.as_slice()) {
+        Some(("--q", Some(args.q.as_str()), "gravity"))
+    } else if !finite(cor.as_slice()) {
+        Some(("--v", args.v.as_deref(), "Coriolis matrix"))
+    } else if !finite(tau.as_slice()) {
+        let zero = DVector::zeros(a.len());
+        let without_a = rnea(model, &mut data, &q, &v, &zero)?.clone();
+        if finite(without_a.as_slice()) {
+            Some(("--a", args.a.as_deref(), "inverse dynamics"))
+        } else {
+            Some(("--v", args.v.as_deref(), "inverse dynamics"))
+        }
+    } else {
+        None
+    };
+    if let Some((option, text, what)) = overflow {
+        return Err(CliError::Input(format!(
+            "{option}={}: the {what} at this state is not finite (values too large)",
+            text.unwrap_or("0")
+        )));
+    }
 
     let transmissions = is_robot_toml(&args.file).then(|| {
         names

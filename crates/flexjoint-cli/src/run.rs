@@ -20,6 +20,10 @@ pub struct RunArgs {
     /// `--set controller.kp=[1e-3,1e-3,5e-3]` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Run a scenario above the size limits (more than 1e8 samples or 1e10
+    /// integrator steps; docs/simulation.md).
+    #[arg(long)]
+    pub allow_large: bool,
 }
 
 /// A progress bar on stderr, drawn only when stderr is a terminal and the
@@ -87,6 +91,25 @@ fn fmt_list(v: &serde_json::Value) -> String {
         .unwrap_or_default()
 }
 
+/// Refuses a scenario above the size limits of
+/// [`Scenario::check_run_size`](flexjoint_scenario::Scenario::check_run_size)
+/// unless `allow_large` (the `--allow-large` flag) is set.
+///
+/// # Errors
+/// [`CliError::Input`] naming the key, the value and the estimate.
+pub fn check_run_size(
+    scenario: &flexjoint_scenario::Scenario,
+    shown: &str,
+    allow_large: bool,
+) -> Result<(), CliError> {
+    if allow_large {
+        return Ok(());
+    }
+    scenario
+        .check_run_size(shown)
+        .map_err(|e| CliError::Input(format!("{e} (--allow-large runs it anyway)")))
+}
+
 /// Runs the scenario; returns the report printed on stdout.
 ///
 /// # Errors
@@ -97,6 +120,8 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
     let shown = a.scenario.display().to_string();
     let (scenario, dir) = flexjoint_scenario::Scenario::from_file(&a.scenario, &a.set)
         .map_err(|e| CliError::Input(e.to_string()))?;
+    check_run_size(&scenario, &shown, a.allow_large)?;
+    crate::args::prepare_out_dir("--out", &a.out)?;
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
     let mut progress = Progress::new();

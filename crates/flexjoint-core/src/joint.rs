@@ -252,6 +252,34 @@ impl JointParams {
         self.gear_ratio * u - self.reflected_damping() * qd
     }
 
+    /// The first value outside the documented valid range of joint data
+    /// (docs/model.md) as `(field, value, range)`: gear ratio |N| in
+    /// [[`GEAR_RATIO_RANGE`]], stiffness in (0, [`MAX_STIFFNESS`]], motor
+    /// inertia in (0, [`MAX_MOTOR_INERTIA`]] (or [0, …] for a rigid joint),
+    /// motor damping finite and ≥ 0. `None` when every value is in range.
+    #[must_use]
+    pub fn range_violation(&self) -> Option<(&'static str, f64, &'static str)> {
+        let n = self.gear_ratio.abs();
+        if !(GEAR_RATIO_RANGE.0..=GEAR_RATIO_RANGE.1).contains(&n) {
+            return Some(("gear_ratio", self.gear_ratio, "|N| in [1e-3, 1e6]"));
+        }
+        let j = self.motor_inertia;
+        if let Transmission::Elastic { stiffness } = self.transmission {
+            if !(stiffness > 0.0 && stiffness <= MAX_STIFFNESS) {
+                return Some(("stiffness", stiffness, "(0, 1e9] N·m/rad or N/m"));
+            }
+            if !(j > 0.0 && j <= MAX_MOTOR_INERTIA) {
+                return Some(("motor_inertia", j, "(0, 1e3] kg·m²"));
+            }
+        } else if !(0.0..=MAX_MOTOR_INERTIA).contains(&j) {
+            return Some(("motor_inertia", j, "[0, 1e3] kg·m² for a rigid joint"));
+        }
+        if !(self.motor_damping.is_finite() && self.motor_damping >= 0.0) {
+            return Some(("motor_damping", self.motor_damping, "finite and >= 0"));
+        }
+        None
+    }
+
     /// Checks K > 0 (elastic joints), N > 0, J > 0 for elastic joints and
     /// J ≥ 0 for rigid ones, B ≥ 0 and the friction coefficients; `joint`
     /// names the joint in the error.
@@ -289,9 +317,42 @@ impl JointParams {
     }
 }
 
+/// Smallest and largest gear ratio |N| of a joint read from a robot file.
+pub const GEAR_RATIO_RANGE: (f64, f64) = (1e-3, 1e6);
+
+/// Largest joint stiffness K of a robot file, N·m/rad (N/m for a prismatic
+/// joint).
+pub const MAX_STIFFNESS: f64 = 1e9;
+
+/// Largest motor inertia J of a robot file, kg·m².
+pub const MAX_MOTOR_INERTIA: f64 = 1e3;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ranges_of_joint_data() {
+        let ok = JointParams::elastic(160.0, 360.0, 1.42e-5, 0.0, Stribeck::none());
+        assert_eq!(ok.range_violation(), None);
+        assert_eq!(JointParams::direct_drive().range_violation(), None);
+        let mut p = ok;
+        p.gear_ratio = 1e308;
+        assert_eq!(p.range_violation().map(|v| v.0), Some("gear_ratio"));
+        p.gear_ratio = -360.0;
+        assert_eq!(p.range_violation(), None, "|N| counts");
+        p.gear_ratio = 1e-4;
+        assert_eq!(p.range_violation().map(|v| v.0), Some("gear_ratio"));
+        let mut p = ok;
+        p.transmission = Transmission::Elastic { stiffness: 2e9 };
+        assert_eq!(p.range_violation().map(|v| v.0), Some("stiffness"));
+        let mut p = ok;
+        p.motor_inertia = 1e4;
+        assert_eq!(p.range_violation().map(|v| v.0), Some("motor_inertia"));
+        let mut p = ok;
+        p.motor_damping = f64::INFINITY;
+        assert_eq!(p.range_violation().map(|v| v.0), Some("motor_damping"));
+    }
 
     #[test]
     fn validation_names_joint_and_value() {

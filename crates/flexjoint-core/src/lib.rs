@@ -54,7 +54,7 @@ mod traits;
 
 pub use error::Error;
 pub use friction::{check_motor_friction, motor_coulomb_friction, MotorFriction, Stribeck};
-pub use joint::{JointParams, Transmission};
+pub use joint::{JointParams, Transmission, GEAR_RATIO_RANGE, MAX_MOTOR_INERTIA, MAX_STIFFNESS};
 pub use state::{ControlInput, Estimate, FlexState, Measurement, ReferenceSample};
 pub use traits::{Controller, Observer, Plant, Trajectory};
 

@@ -388,6 +388,13 @@ impl Robot {
                     .to_owned();
                 ModelError::invalid(&shown, el.clone(), msg)
             })?;
+            if let Some((field, value, range)) = p.range_violation() {
+                return Err(ModelError::invalid(
+                    &shown,
+                    format!("{el}.{field} = {value:e}"),
+                    format!("outside the valid range {range} (docs/model.md)"),
+                ));
+            }
             joints[i] = p;
         }
         Ok(Self {

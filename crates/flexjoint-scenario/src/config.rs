@@ -9,6 +9,14 @@ use crate::kinds::ComponentConfig;
 use crate::per_joint::PerJoint;
 use crate::{InFile, ScenarioError};
 
+/// Most trace samples (`duration × control_rate_hz + 1`) a run may have
+/// unless the caller allows large runs ([`Scenario::check_run_size`]).
+pub const MAX_SAMPLES: f64 = 1e8;
+
+/// Most integrator steps a run may take unless the caller allows large
+/// runs ([`Scenario::check_run_size`]).
+pub const MAX_INTEGRATOR_STEPS: f64 = 1e10;
+
 /// A scenario: which robot, which components, how long, how measured.
 /// Every table rejects unknown keys. Paths are relative to the scenario file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -367,6 +375,29 @@ impl Scenario {
                 "must be a positive rate in Hz",
             );
         }
+        if self.control_rate_hz * self.duration < 1.0 {
+            return Err(ScenarioError::invalid_value(
+                source,
+                "control_rate_hz",
+                self.control_rate_hz,
+                format!(
+                    "the control period 1 / control_rate_hz = {} s is longer than \
+                     duration = {} s (no control sample after t = 0)",
+                    self.control_period(),
+                    self.duration
+                ),
+            ));
+        }
+        for (k, v) in [
+            ("bounds.max_abs_q", self.bounds.max_abs_q),
+            ("bounds.max_abs_q_dot", self.bounds.max_abs_q_dot),
+            ("bounds.max_abs_theta_dot", self.bounds.max_abs_theta_dot),
+            ("bounds.max_abs_deflection", self.bounds.max_abs_deflection),
+        ] {
+            if v.is_nan() || v <= 0.0 {
+                return bad(k, v, "must be a positive limit (inf for none)");
+            }
+        }
         if !(self.metrics.after_s.is_finite() && self.metrics.after_s >= 0.0) {
             return bad("metrics.after_s", self.metrics.after_s, "must be >= 0");
         }
@@ -403,7 +434,13 @@ impl Scenario {
             }
             env.validate().in_file(source)?;
         }
-        self.integrator.validate().in_file(source)?;
+        if self.plant == PlantKind::Native {
+            self.integrator
+                .validate_for_period(self.control_period())
+                .in_file(source)?;
+        } else {
+            self.integrator.validate().in_file(source)?;
+        }
         self.sensors.validate().in_file(source)?;
         if let Some(id) = &self.identification {
             id.validate().in_file(source)?;
@@ -428,6 +465,68 @@ impl Scenario {
                     "must be a positive number of seconds",
                 );
             }
+        }
+        Ok(())
+    }
+
+    /// Estimated number of trace samples, `duration × control_rate_hz + 1`.
+    #[must_use]
+    pub fn estimated_samples(&self) -> f64 {
+        self.duration * self.control_rate_hz + 1.0
+    }
+
+    /// Estimated number of integrator steps and the key that sets the
+    /// step: `duration / integrator.step` for RK4, `duration /
+    /// integrator.max_step` (default the control period) for
+    /// Dormand–Prince, `duration / rapier.dt` for the rapier plant; at
+    /// least one step per control period.
+    #[must_use]
+    pub fn estimated_steps(&self) -> (f64, &'static str, f64) {
+        let (key, step) = match (self.plant, self.integrator) {
+            (PlantKind::Rapier, _) => ("rapier.dt", self.rapier.dt),
+            (PlantKind::Native, IntegratorConfig::Rk4 { step }) => ("integrator.step", step),
+            (PlantKind::Native, IntegratorConfig::DormandPrince { max_step, .. }) => (
+                "integrator.max_step",
+                max_step.unwrap_or_else(|| self.control_period()),
+            ),
+        };
+        let steps = (self.duration / step).max(self.duration * self.control_rate_hz);
+        (steps, key, step)
+    }
+
+    /// Refuses a run of more than [`MAX_SAMPLES`] samples or
+    /// [`MAX_INTEGRATOR_STEPS`] integrator steps (estimates of
+    /// [`Scenario::estimated_samples`] and [`Scenario::estimated_steps`]),
+    /// which would exhaust memory or run for days.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming `duration`, the rate or step and
+    /// the estimate.
+    pub fn check_run_size(&self, source: &str) -> Result<(), ScenarioError> {
+        let samples = self.estimated_samples();
+        if samples > MAX_SAMPLES {
+            return Err(ScenarioError::invalid_value(
+                source,
+                "duration",
+                self.duration,
+                format!(
+                    "with control_rate_hz = {} the run has about {samples:.3e} samples \
+                     (duration × control_rate_hz + 1), more than the limit {MAX_SAMPLES:e}",
+                    self.control_rate_hz
+                ),
+            ));
+        }
+        let (steps, key, step) = self.estimated_steps();
+        if steps > MAX_INTEGRATOR_STEPS {
+            return Err(ScenarioError::invalid_value(
+                source,
+                "duration",
+                self.duration,
+                format!(
+                    "with {key} = {step} s the run takes about {steps:.3e} integrator steps, \
+                     more than the limit {MAX_INTEGRATOR_STEPS:e}"
+                ),
+            ));
         }
         Ok(())
     }

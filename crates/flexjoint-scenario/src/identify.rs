@@ -416,7 +416,10 @@ impl Simulated {
 fn simulate(s: Scenario, dir: &Path, source: &str) -> Result<Simulated, ScenarioError> {
     let mut built = build(s, dir, source)?;
     let n = built.joint_names.len();
-    let mut rec = Record::with_capacity(n, built.loop_config.periods() + 1);
+    let mut rec = Record::with_capacity(
+        n,
+        (built.loop_config.periods() + 1).min(crate::trace::PREALLOCATED_SAMPLES),
+    );
     let mut recorder = |smp: &Sample<'_>| {
         rec.t.push(smp.t);
         for j in 0..n {

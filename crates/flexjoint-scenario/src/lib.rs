@@ -30,7 +30,7 @@ pub use compare::{
 };
 pub use config::{
     ActuatorConfig, DisturbanceConfig, InitialState, MetricsConfig, Mismatch, PlantKind,
-    RapierSettings, Scenario, TrajectoryConfig,
+    RapierSettings, Scenario, TrajectoryConfig, MAX_INTEGRATOR_STEPS, MAX_SAMPLES,
 };
 pub use flexjoint_ident::{FitMethod, IdentificationConfig};
 pub use identify::{identify, Identified};
@@ -45,7 +45,7 @@ pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series};
 pub use run::{run, run_recorded, summary, write_outputs, RunOutput};
 pub use summary::{ContactMetrics, Metrics, ObserverMetrics, PortMetrics, Stats};
-pub use trace::{ContactColumns, Trace, QUANTITIES};
+pub use trace::{ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};
 
 /// Errors of scenario handling. Every variant displays as one line that
 /// names the file and the key or value at fault; [`ScenarioError::is_input`]

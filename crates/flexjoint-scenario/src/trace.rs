@@ -28,6 +28,10 @@ pub const QUANTITIES: [(&str, &str, &str); 15] = [
     ("sigma", "N·m", "N·m"),
 ];
 
+/// Most rows a trace reserves up front (10⁶); a longer run grows the
+/// trace as it records, so a huge `duration` cannot abort at the start.
+pub const PREALLOCATED_SAMPLES: usize = 1_000_000;
+
 /// Index of the first observer column in [`QUANTITIES`].
 const OBSERVER_FIRST: usize = 9;
 
@@ -75,9 +79,11 @@ impl ContactColumns {
 }
 
 impl Trace {
-    /// An empty trace with room for `samples` rows.
+    /// An empty trace with room for `samples` rows (at most
+    /// [`PREALLOCATED_SAMPLES`]; it grows beyond).
     #[must_use]
     pub fn new(model: &Model, joints: &[JointParams], with_observer: bool, samples: usize) -> Self {
+        let samples = samples.min(PREALLOCATED_SAMPLES);
         let n = model.dof();
         let nq = if with_observer {
             QUANTITIES.len()
@@ -101,9 +107,11 @@ impl Trace {
         }
     }
 
-    /// Adds the contact columns (with room for `samples` rows); they are
-    /// filled by [`ContactColumns::push`], one reading per sample.
+    /// Adds the contact columns (with room for `samples` rows, at most
+    /// [`PREALLOCATED_SAMPLES`]); they are filled by [`ContactColumns::push`],
+    /// one reading per sample.
     pub fn enable_contact(&mut self, samples: usize) {
+        let samples = samples.min(PREALLOCATED_SAMPLES);
         self.contact = Some(ContactColumns {
             force: Vec::with_capacity(samples),
             depth: Vec::with_capacity(samples),

@@ -98,10 +98,36 @@ impl IntegratorConfig {
                 pos("min_step", min_step)?;
                 if let Some(m) = max_step {
                     pos("max_step", m)?;
+                    if min_step > m {
+                        return Err(SimError::Config(format!(
+                            "integrator.min_step = {min_step}: must not exceed \
+                             integrator.max_step = {m}"
+                        )));
+                    }
                 }
                 Ok(())
             }
         }
+    }
+
+    /// Checks the settings against the control period `period` (s): as
+    /// [`IntegratorConfig::validate`], and the fixed RK4 `step` must not be
+    /// longer than the period (it would be cut to the period silently).
+    ///
+    /// # Errors
+    /// [`SimError::Config`] naming the bad value.
+    pub fn validate_for_period(&self, period: f64) -> Result<(), SimError> {
+        self.validate()?;
+        if let IntegratorConfig::Rk4 { step } = *self {
+            // a step equal to the period up to rounding is fine
+            if step > period * (1.0 + 1e-9) {
+                return Err(SimError::Config(format!(
+                    "integrator.step = {step}: longer than the control period \
+                     {period} s (1 / control_rate_hz)"
+                )));
+            }
+        }
+        Ok(())
     }
 }
 
