@@ -997,8 +997,18 @@ fn non_finite_dynamics_exit_2_naming_the_option_and_value() {
         "--json",
     ]);
     assert_input_error(&out, &["--v", v, "not finite"]);
+    // a finite product is still fine
     let out = run(&["inspect", f.to_str().unwrap(), "--q=0", "--a=1e308"]);
-    assert_input_error(&out, &["--a=1e308", "inverse dynamics", "not finite"]);
+    assert_eq!(out.status.code(), Some(0));
+    let rcmm = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/rcmm.toml");
+    let a = "1e308,1e308,1e308";
+    let out = run(&[
+        "inspect",
+        rcmm.to_str().unwrap(),
+        "--q=0,0,0",
+        &format!("--a={a}"),
+    ]);
+    assert_input_error(&out, &["--a", a, "inverse dynamics", "not finite"]);
 }
 
 #[test]
