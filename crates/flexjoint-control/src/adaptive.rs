@@ -276,11 +276,7 @@ impl AdaptiveController {
     ) -> Result<Self, Error> {
         let (model, joints) = (&robot.model, &robot.joints);
         let n = model.dof();
-        Error::check_len("controller joints", n, joints.len())?;
-        let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
-        for (j, name) in joints.iter().zip(&names) {
-            j.validate(name)?;
-        }
+        robot.check_joints("controller joints")?;
         check_gains("controller.lambda", &gains.lambda, n, true)?;
         check_gains("controller.kd", &gains.kd, n, true)?;
         check_gains("controller.kv", &gains.kv, n, true)?;
@@ -476,8 +472,121 @@ impl AdaptiveController {
         .map_err(|e| Error::Invalid(e.to_string()))?;
         Ok(y * beta)
     }
+}
 
-    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
+/// Checks that Γ is `p × p`, symmetric and positive definite; returns Γ⁻¹.
+fn check_gamma(gamma: &DMatrix<f64>, p: usize) -> Result<DMatrix<f64>, Error> {
+    if gamma.nrows() != p || gamma.ncols() != p {
+        return Err(Error::Invalid(format!(
+            "controller.gamma: expected a {p}×{p} matrix (one row and column per base \
+             parameter), got {}×{}",
+            gamma.nrows(),
+            gamma.ncols()
+        )));
+    }
+    if gamma.iter().any(|x| !x.is_finite()) {
+        return Err(Error::Invalid(
+            "controller.gamma: has a non-finite entry".to_owned(),
+        ));
+    }
+    let scale = gamma.amax().max(f64::MIN_POSITIVE);
+    let asym = (gamma - gamma.transpose()).amax();
+    if asym > 1e-12 * scale {
+        return Err(Error::InvalidParameter {
+            name: "controller.gamma".to_owned(),
+            value: asym,
+            reason: "must be symmetric (this is the largest |Γ_ij − Γ_ji|)".to_owned(),
+        });
+    }
+    let Some(chol) = gamma.clone().cholesky() else {
+        let min_eig = gamma
+            .clone()
+            .symmetric_eigen()
+            .eigenvalues
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        return Err(Error::InvalidParameter {
+            name: "controller.gamma".to_owned(),
+            value: min_eig,
+            reason: "must be positive definite (Cholesky failed; this is its smallest \
+                     eigenvalue)"
+                .to_owned(),
+        });
+    };
+    Ok(chol.inverse())
+}
+
+/// Projection bounds around `pi0`.
+fn bounds(
+    projection: &Projection,
+    pi0: &DVector<f64>,
+    names: &[String],
+) -> Result<(DVector<f64>, DVector<f64>), Error> {
+    let p = pi0.len();
+    match projection {
+        Projection::None => Ok((
+            DVector::from_element(p, f64::NEG_INFINITY),
+            DVector::from_element(p, f64::INFINITY),
+        )),
+        Projection::Relative { fraction, floor } => {
+            Error::check_positive("controller.projection.fraction", *fraction)?;
+            Error::check_non_negative("controller.projection.floor", *floor)?;
+            let mut lo = DVector::zeros(p);
+            let mut hi = DVector::zeros(p);
+            for k in 0..p {
+                let w = (fraction * pi0[k].abs()).max(*floor);
+                if w <= 0.0 {
+                    return Err(Error::InvalidParameter {
+                        name: "controller.projection.floor".to_owned(),
+                        value: *floor,
+                        reason: format!(
+                            "base parameter {k} ({}) is nominally 0, so its box has zero \
+                             width: set a floor > 0",
+                            names[k]
+                        ),
+                    });
+                }
+                lo[k] = pi0[k] - w;
+                hi[k] = pi0[k] + w;
+            }
+            Ok((lo, hi))
+        }
+        Projection::Box { lower, upper } => {
+            Error::check_len("controller.projection.lower", p, lower.len())?;
+            Error::check_len("controller.projection.upper", p, upper.len())?;
+            for k in 0..p {
+                if !(lower[k] <= pi0[k] && pi0[k] <= upper[k]) {
+                    return Err(Error::InvalidParameter {
+                        name: format!("controller.projection bounds [{k}] ({})", names[k]),
+                        value: pi0[k],
+                        reason: format!(
+                            "the nominal value must lie in [{}, {}]",
+                            lower[k], upper[k]
+                        ),
+                    });
+                }
+            }
+            Ok((lower.clone(), upper.clone()))
+        }
+    }
+}
+
+impl Controller for AdaptiveController {
+    fn dof(&self) -> usize {
+        self.robot.model.dof()
+    }
+
+    fn adapted_parameters(&self) -> Option<&DVector<f64>> {
+        Some(&self.pi_hat)
+    }
+
+    fn reset(&mut self) {
+        self.pi_hat.copy_from(&self.pi0);
+        self.sampled.reset();
+    }
+
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         let n = self.robot.model.dof();
         let est = input.estimate;
         let rf = input.reference;
@@ -648,123 +757,6 @@ impl AdaptiveController {
             pi_hat[k] = p.clamp(lower[k], upper[k]);
         }
         Ok(())
-    }
-}
-
-/// Checks that Γ is `p × p`, symmetric and positive definite; returns Γ⁻¹.
-fn check_gamma(gamma: &DMatrix<f64>, p: usize) -> Result<DMatrix<f64>, Error> {
-    if gamma.nrows() != p || gamma.ncols() != p {
-        return Err(Error::Invalid(format!(
-            "controller.gamma: expected a {p}×{p} matrix (one row and column per base \
-             parameter), got {}×{}",
-            gamma.nrows(),
-            gamma.ncols()
-        )));
-    }
-    if gamma.iter().any(|x| !x.is_finite()) {
-        return Err(Error::Invalid(
-            "controller.gamma: has a non-finite entry".to_owned(),
-        ));
-    }
-    let scale = gamma.amax().max(f64::MIN_POSITIVE);
-    let asym = (gamma - gamma.transpose()).amax();
-    if asym > 1e-12 * scale {
-        return Err(Error::InvalidParameter {
-            name: "controller.gamma".to_owned(),
-            value: asym,
-            reason: "must be symmetric (this is the largest |Γ_ij − Γ_ji|)".to_owned(),
-        });
-    }
-    let Some(chol) = gamma.clone().cholesky() else {
-        let min_eig = gamma
-            .clone()
-            .symmetric_eigen()
-            .eigenvalues
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
-        return Err(Error::InvalidParameter {
-            name: "controller.gamma".to_owned(),
-            value: min_eig,
-            reason: "must be positive definite (Cholesky failed; this is its smallest \
-                     eigenvalue)"
-                .to_owned(),
-        });
-    };
-    Ok(chol.inverse())
-}
-
-/// Projection bounds around `pi0`.
-fn bounds(
-    projection: &Projection,
-    pi0: &DVector<f64>,
-    names: &[String],
-) -> Result<(DVector<f64>, DVector<f64>), Error> {
-    let p = pi0.len();
-    match projection {
-        Projection::None => Ok((
-            DVector::from_element(p, f64::NEG_INFINITY),
-            DVector::from_element(p, f64::INFINITY),
-        )),
-        Projection::Relative { fraction, floor } => {
-            Error::check_positive("controller.projection.fraction", *fraction)?;
-            Error::check_non_negative("controller.projection.floor", *floor)?;
-            let mut lo = DVector::zeros(p);
-            let mut hi = DVector::zeros(p);
-            for k in 0..p {
-                let w = (fraction * pi0[k].abs()).max(*floor);
-                if w <= 0.0 {
-                    return Err(Error::InvalidParameter {
-                        name: "controller.projection.floor".to_owned(),
-                        value: *floor,
-                        reason: format!(
-                            "base parameter {k} ({}) is nominally 0, so its box has zero \
-                             width: set a floor > 0",
-                            names[k]
-                        ),
-                    });
-                }
-                lo[k] = pi0[k] - w;
-                hi[k] = pi0[k] + w;
-            }
-            Ok((lo, hi))
-        }
-        Projection::Box { lower, upper } => {
-            Error::check_len("controller.projection.lower", p, lower.len())?;
-            Error::check_len("controller.projection.upper", p, upper.len())?;
-            for k in 0..p {
-                if !(lower[k] <= pi0[k] && pi0[k] <= upper[k]) {
-                    return Err(Error::InvalidParameter {
-                        name: format!("controller.projection bounds [{k}] ({})", names[k]),
-                        value: pi0[k],
-                        reason: format!(
-                            "the nominal value must lie in [{}, {}]",
-                            lower[k], upper[k]
-                        ),
-                    });
-                }
-            }
-            Ok((lower.clone(), upper.clone()))
-        }
-    }
-}
-
-impl Controller for AdaptiveController {
-    fn dof(&self) -> usize {
-        self.robot.model.dof()
-    }
-
-    fn adapted_parameters(&self) -> Option<&DVector<f64>> {
-        Some(&self.pi_hat)
-    }
-
-    fn reset(&mut self) {
-        self.pi_hat.copy_from(&self.pi0);
-        self.sampled.reset();
-    }
-
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
-        self.step(input, tau)
     }
 }
 

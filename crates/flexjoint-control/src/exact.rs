@@ -299,8 +299,18 @@ impl ExactTracking {
     pub fn link_derivatives(&self) -> (&DVector<f64>, &DVector<f64>) {
         (&self.qdd, &self.q3)
     }
+}
 
-    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
+impl Controller for ExactTracking {
+    fn dof(&self) -> usize {
+        self.robot.model.dof()
+    }
+
+    fn reset(&mut self) {
+        self.integral.fill(0.0);
+    }
+
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         let n = self.robot.model.dof();
         let est = input.estimate;
         let r = input.reference;
@@ -406,19 +416,5 @@ impl ExactTracking {
             tau[i] = u;
         }
         Ok(())
-    }
-}
-
-impl Controller for ExactTracking {
-    fn dof(&self) -> usize {
-        self.robot.model.dof()
-    }
-
-    fn reset(&mut self) {
-        self.integral.fill(0.0);
-    }
-
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
-        self.step(input, tau)
     }
 }

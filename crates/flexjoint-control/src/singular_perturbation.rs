@@ -142,11 +142,7 @@ impl SingularPerturbation {
     ) -> Result<Self, Error> {
         let (model, joints) = (&robot.model, &robot.joints);
         let n = model.dof();
-        Error::check_len("controller joints", n, joints.len())?;
-        let names: Vec<String> = model.joint_names().map(str::to_owned).collect();
-        for (j, name) in joints.iter().zip(&names) {
-            j.validate(name)?;
-        }
+        robot.check_joints("controller joints")?;
         gains.validate(n)?;
         Error::check_positive("controller.fd_step", options.fd_step)?;
         let k_inv = DVector::from_iterator(
@@ -155,11 +151,10 @@ impl SingularPerturbation {
                 .iter()
                 .map(|j| j.stiffness().map_or(0.0, |k| 1.0 / k)),
         );
-        let data = Data::new(model);
         let z = || DVector::zeros(n);
         Ok(Self {
             robot: robot.clone(),
-            data,
+            data: Data::new(model),
             gains,
             options,
             k_inv,
@@ -214,8 +209,16 @@ impl SingularPerturbation {
             })
             .collect())
     }
+}
 
-    fn step(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
+impl Controller for SingularPerturbation {
+    fn dof(&self) -> usize {
+        self.robot.model.dof()
+    }
+
+    fn reset(&mut self) {}
+
+    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
         let n = self.robot.model.dof();
         let est = input.estimate;
         let r = input.reference;
@@ -270,18 +273,6 @@ impl SingularPerturbation {
             tau[i] = u;
         }
         Ok(())
-    }
-}
-
-impl Controller for SingularPerturbation {
-    fn dof(&self) -> usize {
-        self.robot.model.dof()
-    }
-
-    fn reset(&mut self) {}
-
-    fn compute(&mut self, input: &ControlInput<'_>, tau: &mut DVector<f64>) -> Result<(), Error> {
-        self.step(input, tau)
     }
 }
 

@@ -51,34 +51,25 @@ pub struct JointParams {
 }
 
 impl JointParams {
-    /// An elastic joint.
+    /// An elastic joint of stiffness `k`, gear ratio `n`, motor inertia
+    /// `j` and motor damping `b` (the paper's K, N, J, B).
     #[must_use]
-    pub fn elastic(
-        stiffness: f64,
-        gear_ratio: f64,
-        motor_inertia: f64,
-        motor_damping: f64,
-        friction: Stribeck,
-    ) -> Self {
+    pub fn elastic(k: f64, n: f64, j: f64, b: f64, friction: Stribeck) -> Self {
         Self {
-            transmission: Transmission::Elastic { stiffness },
-            ..Self::rigid(gear_ratio, motor_inertia, motor_damping, friction)
+            transmission: Transmission::Elastic { stiffness: k },
+            ..Self::rigid(n, j, b, friction)
         }
     }
 
-    /// A rigid joint driven through a reducer of ratio `gear_ratio`.
+    /// A rigid joint driven through a reducer of ratio `n`, with motor
+    /// inertia `j` and motor damping `b`.
     #[must_use]
-    pub fn rigid(
-        gear_ratio: f64,
-        motor_inertia: f64,
-        motor_damping: f64,
-        friction: Stribeck,
-    ) -> Self {
+    pub fn rigid(n: f64, j: f64, b: f64, friction: Stribeck) -> Self {
         Self {
             transmission: Transmission::Rigid,
-            gear_ratio,
-            motor_inertia,
-            motor_damping,
+            gear_ratio: n,
+            motor_inertia: j,
+            motor_damping: b,
             friction,
         }
     }

@@ -278,6 +278,22 @@ pub fn describe_location(text: &str, offset: usize) -> String {
 }
 
 impl Robot {
+    /// Checks that there is one [`JointParams`] per moving joint and that
+    /// each is valid ([`JointParams::validate`], naming the joint); `what`
+    /// names the component in a length error, e.g. `"controller joints"`.
+    ///
+    /// # Errors
+    /// [`flexjoint_core::Error::DimensionMismatch`] for a wrong number of
+    /// joint entries, [`flexjoint_core::Error::InvalidParameter`] for
+    /// invalid joint data.
+    pub fn check_joints(&self, what: &str) -> Result<(), flexjoint_core::Error> {
+        flexjoint_core::Error::check_len(what, self.model.dof(), self.joints.len())?;
+        for (j, name) in self.joints.iter().zip(self.model.joint_names()) {
+            j.validate(name)?;
+        }
+        Ok(())
+    }
+
     /// Reads a robot TOML file, or a URDF file (by the `.urdf` extension,
     /// or content starting with `<`). Both files, the robot file and the
     /// URDF it names, are read with [`read_input_file`] (regular files of

@@ -492,8 +492,9 @@ impl Observer for Ekf {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        self.layout.reset_from(y, self.x.as_mut_slice());
+        // the initial covariance does not depend on the state
         self.init_covariance();
+        self.layout.reset_from(y, self.x.as_mut_slice());
         self.publish();
     }
 

@@ -268,10 +268,7 @@ impl FlexModel {
     /// [`Error::InvalidParameter`] for invalid joint data.
     pub fn new(robot: &Robot) -> Result<Self, Error> {
         let n = robot.model.dof();
-        Error::check_len("observer model joints", n, robot.joints.len())?;
-        for (j, name) in robot.joints.iter().zip(robot.model.joint_names()) {
-            j.validate(name)?;
-        }
+        robot.check_joints("observer model joints")?;
         let layout = Layout::new(&robot.joints);
         Ok(Self {
             data: Data::new(&robot.model),

@@ -149,10 +149,7 @@ impl HighGain {
     fn new(robot: &Robot, gains: &HighGainGains, extended: bool) -> Result<Self, Error> {
         let (model, joints) = (&robot.model, &robot.joints);
         let n = model.dof();
-        Error::check_len("observer joints", n, joints.len())?;
-        for (j, name) in joints.iter().zip(model.joint_names()) {
-            j.validate(name)?;
-        }
+        robot.check_joints("observer joints")?;
         let epsilon = check_epsilon(&gains.epsilon, n)?;
         check_hurwitz("observer.alpha", &gains.alpha, 2)?;
         check_hurwitz("observer.beta", &gains.beta, if extended { 3 } else { 2 })?;
