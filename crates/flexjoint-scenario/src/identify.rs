@@ -392,7 +392,8 @@ fn concat(a: &DVector<f64>, b: &DVector<f64>) -> DVector<f64> {
 }
 
 fn write_text(path: &Path, text: &str) -> Result<(), ScenarioError> {
-    std::fs::write(path, text).map_err(|e| ScenarioError::output(path, e))
+    crate::atomic::write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))
+        .map_err(|e| ScenarioError::output(path, e))
 }
 
 struct Simulated {

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use flexjoint_model::{ModelError, ValueError};
 
+pub mod atomic;
 mod build;
 mod check;
 mod compare;

@@ -7,6 +7,9 @@ use flexjoint_rapier::ContactProbe;
 use flexjoint_sim::{ClosedLoop, Recorder, Sample, SimError};
 use serde_json::json;
 
+use std::io::Write;
+
+use crate::atomic::write_atomically;
 use crate::build::{reset, Built, ScenarioPlant};
 use crate::plots::{write_figure, write_plots, Panel, Series};
 use crate::summary::{ContactMetrics, Metrics};
@@ -224,18 +227,12 @@ pub fn write_outputs(
 ) -> Result<Vec<PathBuf>, ScenarioError> {
     std::fs::create_dir_all(dir).map_err(|e| ScenarioError::output(dir, e))?;
     let csv = dir.join("trace.csv");
-    {
-        let f = std::fs::File::create(&csv).map_err(|e| ScenarioError::output(&csv, e))?;
-        let mut w = std::io::BufWriter::new(f);
-        out.trace
-            .write_csv(&mut w)
-            .map_err(|e| ScenarioError::output(&csv, e))?;
-        std::io::Write::flush(&mut w).map_err(|e| ScenarioError::output(&csv, e))?;
-    }
+    write_atomically(&csv, |w| out.trace.write_csv(w))
+        .map_err(|e| ScenarioError::output(&csv, e))?;
     let js = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&summary(built, out, scenario_file))
         .map_err(|e| ScenarioError::output(&js, e.into()))?;
-    std::fs::write(&js, text + "\n").map_err(|e| ScenarioError::output(&js, e))?;
+    write_atomically(&js, |w| writeln!(w, "{text}")).map_err(|e| ScenarioError::output(&js, e))?;
     // Plots last: if they fail, the data is already on disk.
     let plots = write_plots(dir, &out.trace, &built.scenario.name)?;
     let mut paths = vec![csv, js];

@@ -226,19 +226,28 @@ pub fn plot_grid(
         WIDTH,
         u32::try_from(rows).unwrap_or(u32::MAX / ROW_HEIGHT) * ROW_HEIGHT + 60,
     );
+    // drawn into a temporary sibling, renamed into place when complete
     match path.extension().and_then(|e| e.to_str()) {
-        Some("png") => {
-            let fail = |e| PlotError::write(path, e);
-            let root = BitMapBackend::new(path, size).into_drawing_area();
-            draw_figure(&root, title, panels, (rows, columns), Pen::Bitmap).map_err(fail)?;
-            root.present().map_err(fail)
-        }
-        Some("svg") => {
-            let fail = |e| PlotError::write(path, e);
-            let root = SVGBackend::new(path, size).into_drawing_area();
-            draw_figure(&root, title, panels, (rows, columns), Pen::Svg).map_err(fail)?;
-            root.present().map_err(fail)
-        }
+        Some("png") => crate::atomic::produce_atomically(
+            path,
+            |partial: &Path| {
+                let fail = |e| PlotError::write(path, e);
+                let root = BitMapBackend::new(partial, size).into_drawing_area();
+                draw_figure(&root, title, panels, (rows, columns), Pen::Bitmap).map_err(fail)?;
+                root.present().map_err(fail)
+            },
+            |e| PlotError::write(path, e),
+        ),
+        Some("svg") => crate::atomic::produce_atomically(
+            path,
+            |partial: &Path| {
+                let fail = |e| PlotError::write(path, e);
+                let root = SVGBackend::new(partial, size).into_drawing_area();
+                draw_figure(&root, title, panels, (rows, columns), Pen::Svg).map_err(fail)?;
+                root.present().map_err(fail)
+            },
+            |e| PlotError::write(path, e),
+        ),
         _ => Err(PlotError::Format {
             path: path.to_path_buf(),
         }),
