@@ -5,38 +5,13 @@
 //! (one per test, named after the process id and the test) and loaded
 //! through the file APIs, so that the messages must carry the real path.
 
-use std::path::PathBuf;
+use flexjoint_testkit::TempDir;
 
 use flexjoint::model::{
     base_regressor, coriolis_matrix, crba, gravity, kinetic_energy, potential_energy, regressor,
     rnea, BaseParameters, Data, Model, ModelError, Robot,
 };
 use nalgebra::DVector;
-
-/// A scratch directory removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(test: &str) -> Self {
-        let dir =
-            std::env::temp_dir().join(format!("flexjoint-bad-input-{}-{test}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir)
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// Runs `f` and turns a panic into a test failure that says so.
 fn no_panic<T>(what: &str, f: impl FnOnce() -> T) -> T {
@@ -103,7 +78,7 @@ fn is_invalid(e: &ModelError) -> bool {
 
 #[test]
 fn malformed_xml() {
-    let dir = TempDir::new("malformed_xml");
+    let dir = TempDir::new("flexjoint-bad-input", "malformed_xml");
     let (e, msg) = urdf_error(
         &dir,
         "unclosed",
@@ -122,7 +97,7 @@ fn malformed_xml() {
 
 #[test]
 fn unknown_joint_type() {
-    let dir = TempDir::new("unknown_joint_type");
+    let dir = TempDir::new("flexjoint-bad-input", "unknown_joint_type");
     let xml = robot(&[
         link("base"),
         link("a"),
@@ -137,7 +112,7 @@ fn unknown_joint_type() {
 
 #[test]
 fn floating_and_planar_joints() {
-    let dir = TempDir::new("floating_and_planar_joints");
+    let dir = TempDir::new("flexjoint-bad-input", "floating_and_planar_joints");
     for kind in ["floating", "planar", "spherical"] {
         let xml = robot(&[link("base"), link("a"), joint("free", kind, "base", "a")]);
         let (e, msg) = urdf_error(&dir, kind, &xml);
@@ -148,7 +123,7 @@ fn floating_and_planar_joints() {
 
 #[test]
 fn zero_axis() {
-    let dir = TempDir::new("zero_axis");
+    let dir = TempDir::new("flexjoint-bad-input", "zero_axis");
     let xml = robot(&[
         link("base"),
         link("a"),
@@ -161,7 +136,7 @@ fn zero_axis() {
 
 #[test]
 fn kinematic_cycles() {
-    let dir = TempDir::new("kinematic_cycles");
+    let dir = TempDir::new("flexjoint-bad-input", "kinematic_cycles");
     // a → b → a: no link is free of a parent, so there is no root
     let xml = robot(&[
         link("a"),
@@ -203,7 +178,7 @@ fn kinematic_cycles() {
 
 #[test]
 fn two_roots() {
-    let dir = TempDir::new("two_roots");
+    let dir = TempDir::new("flexjoint-bad-input", "two_roots");
     let xml = robot(&[
         link("base"),
         link("a"),
@@ -217,7 +192,7 @@ fn two_roots() {
 
 #[test]
 fn missing_parent_or_child_link() {
-    let dir = TempDir::new("missing_parent_or_child_link");
+    let dir = TempDir::new("flexjoint-bad-input", "missing_parent_or_child_link");
     let xml = robot(&[
         link("base"),
         link("a"),
@@ -248,7 +223,7 @@ fn missing_parent_or_child_link() {
 
 #[test]
 fn link_with_two_parent_joints() {
-    let dir = TempDir::new("link_with_two_parent_joints");
+    let dir = TempDir::new("flexjoint-bad-input", "link_with_two_parent_joints");
     let xml = robot(&[
         link("base"),
         link("a"),
@@ -264,7 +239,7 @@ fn link_with_two_parent_joints() {
 
 #[test]
 fn missing_or_bad_mass() {
-    let dir = TempDir::new("missing_or_bad_mass");
+    let dir = TempDir::new("flexjoint-bad-input", "missing_or_bad_mass");
     // a moving link without <inertial>
     let xml = robot(&[
         link("base"),
@@ -308,7 +283,7 @@ fn missing_or_bad_mass() {
 
 #[test]
 fn invalid_inertia() {
-    let dir = TempDir::new("invalid_inertia");
+    let dir = TempDir::new("flexjoint-bad-input", "invalid_inertia");
     let with = |tensor: &str| {
         robot(&[
             link("base"),
@@ -355,7 +330,7 @@ fn invalid_inertia() {
 
 #[test]
 fn duplicate_names() {
-    let dir = TempDir::new("duplicate_names");
+    let dir = TempDir::new("flexjoint-bad-input", "duplicate_names");
     let xml = robot(&[
         link("base"),
         link("arm"),
@@ -379,7 +354,7 @@ fn duplicate_names() {
 
 #[test]
 fn bad_limits() {
-    let dir = TempDir::new("bad_limits");
+    let dir = TempDir::new("flexjoint-bad-input", "bad_limits");
     let xml = robot(&[
         link("base"),
         link("a"),
@@ -392,8 +367,8 @@ fn bad_limits() {
 
 #[test]
 fn unreadable_urdf_file() {
-    let dir = TempDir::new("unreadable_urdf_file");
-    let path = dir.0.join("does-not-exist.urdf");
+    let dir = TempDir::new("flexjoint-bad-input", "unreadable_urdf_file");
+    let path = dir.join("does-not-exist.urdf");
     let err = no_panic("missing URDF", || Model::from_urdf_file(&path)).unwrap_err();
     assert!(matches!(err, ModelError::Io { .. }), "{err:?}");
     assert_mentions(
@@ -438,7 +413,7 @@ fn toml_error(dir: &TempDir, name: &str, toml: &str) -> (ModelError, String) {
 #[test]
 fn robot_toml_that_is_fine() {
     // guards the helpers: the baseline files load
-    let dir = TempDir::new("robot_toml_that_is_fine");
+    let dir = TempDir::new("flexjoint-bad-input", "robot_toml_that_is_fine");
     dir.write("robot.urdf", &good_urdf());
     let path = dir.write("ok.toml", &format!("urdf = \"robot.urdf\"\ngravity = [0.0, -9.81, 0.0]\n[joints.q1]\n{GOOD_JOINT}\n[joints.q2]\nrigid = true\ngear_ratio = 50.0\nmotor_inertia = 0.0\n"));
     let r = Robot::from_file(&path).unwrap();
@@ -450,8 +425,8 @@ fn robot_toml_that_is_fine() {
 
 #[test]
 fn unreadable_robot_file() {
-    let dir = TempDir::new("unreadable_robot_file");
-    let path = dir.0.join("nowhere.toml");
+    let dir = TempDir::new("flexjoint-bad-input", "unreadable_robot_file");
+    let path = dir.join("nowhere.toml");
     let err = no_panic("missing TOML", || Robot::from_file(&path)).unwrap_err();
     assert!(matches!(err, ModelError::Io { .. }), "{err:?}");
     assert_mentions(
@@ -474,7 +449,7 @@ fn unreadable_robot_file() {
 
 #[test]
 fn malformed_toml() {
-    let dir = TempDir::new("malformed_toml");
+    let dir = TempDir::new("flexjoint-bad-input", "malformed_toml");
     let (e, msg) = toml_error(
         &dir,
         "malformed",
@@ -490,7 +465,7 @@ fn malformed_toml() {
 
 #[test]
 fn unknown_keys() {
-    let dir = TempDir::new("unknown_keys");
+    let dir = TempDir::new("flexjoint-bad-input", "unknown_keys");
     let (_, msg) = toml_error(
         &dir,
         "top_level",
@@ -509,7 +484,10 @@ fn unknown_keys() {
 
 #[test]
 fn flexible_parameters_for_a_joint_that_does_not_move() {
-    let dir = TempDir::new("flexible_parameters_for_a_joint_that_does_not_move");
+    let dir = TempDir::new(
+        "flexjoint-bad-input",
+        "flexible_parameters_for_a_joint_that_does_not_move",
+    );
     let (e, msg) = toml_error(
         &dir,
         "no_such_joint",
@@ -528,7 +506,10 @@ fn flexible_parameters_for_a_joint_that_does_not_move() {
 
 #[test]
 fn non_positive_transmission_parameters() {
-    let dir = TempDir::new("non_positive_transmission_parameters");
+    let dir = TempDir::new(
+        "flexjoint-bad-input",
+        "non_positive_transmission_parameters",
+    );
     for (key, value) in [
         ("stiffness", "0.0"),
         ("stiffness", "-160.0"),
@@ -578,7 +559,7 @@ fn non_positive_transmission_parameters() {
 
 #[test]
 fn rigid_and_stiffness() {
-    let dir = TempDir::new("rigid_and_stiffness");
+    let dir = TempDir::new("flexjoint-bad-input", "rigid_and_stiffness");
     let (e, msg) = toml_error(
         &dir,
         "both",
@@ -604,7 +585,7 @@ fn rigid_and_stiffness() {
 
 #[test]
 fn non_finite_gravity() {
-    let dir = TempDir::new("non_finite_gravity");
+    let dir = TempDir::new("flexjoint-bad-input", "non_finite_gravity");
     let (e, msg) = toml_error(
         &dir,
         "nan_gravity",
@@ -635,7 +616,10 @@ fn dims(e: &ModelError) -> (&'static str, usize, usize) {
 
 #[test]
 fn wrong_lengths_are_dimension_mismatches() {
-    let dir = TempDir::new("wrong_lengths_are_dimension_mismatches");
+    let dir = TempDir::new(
+        "flexjoint-bad-input",
+        "wrong_lengths_are_dimension_mismatches",
+    );
     let path = dir.write("robot.urdf", &good_urdf());
     let model = Model::from_urdf_file(&path).unwrap();
     assert_eq!(model.dof(), 2);
@@ -765,7 +749,7 @@ fn invalid_programmatic_models() {
 
 #[test]
 fn link_inertial_overrides_replace_the_urdf_inertial_and_are_checked() {
-    let dir = TempDir::new("link_inertial_overrides");
+    let dir = TempDir::new("flexjoint-bad-input", "link_inertial_overrides");
     dir.write("robot.urdf", &good_urdf());
     let base = format!("urdf = \"robot.urdf\"\n[joints.q1]\n{GOOD_JOINT}\n");
     let ok = dir.write(

@@ -1,5 +1,6 @@
 //! URDF element order, the nesting cap and the limits on input files.
 
+use flexjoint_testkit::TempDir;
 use std::path::{Path, PathBuf};
 
 use flexjoint_model::{
@@ -7,33 +8,6 @@ use flexjoint_model::{
     MAX_XML_DEPTH,
 };
 use nalgebra::DVector;
-
-/// A scratch directory removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(test: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!(
-            "flexjoint-urdf-input-{}-{test}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir)
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 const INERTIAL: &str = r#"<inertial><origin xyz="0.1 0 0.2"/><mass value="1.5"/><inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.04"/></inertial>"#;
 
@@ -338,7 +312,7 @@ fn nesting_up_to_the_cap_is_read() {
 
 #[test]
 fn deep_urdf_named_by_a_robot_file_names_the_urdf() {
-    let d = TempDir::new("deep-robot-file");
+    let d = TempDir::new("flexjoint-urdf-input", "deep-robot-file");
     let urdf = d.write(
         "deep.urdf",
         &robot(&[INERTIAL.to_owned()])
@@ -363,29 +337,29 @@ fn special_files_are_refused_naming_the_path_and_kind() {
         e,
         "/dev/null: cannot read file: the URDF is a character device, not a regular file"
     );
-    let d = TempDir::new("special");
-    let e = Robot::from_file(&d.0).unwrap_err().to_string();
+    let d = TempDir::new("flexjoint-urdf-input", "special");
+    let e = Robot::from_file(d.path()).unwrap_err().to_string();
     assert_eq!(
         e,
         format!(
             "{}: cannot read file: the robot file is a directory, not a regular file",
-            d.0.display()
+            d.path().display()
         )
     );
     // a robot file naming a directory, a FIFO
     d.write("dir.toml", "urdf = \".\"\n");
-    let e = Robot::from_file(d.0.join("dir.toml"))
+    let e = Robot::from_file(d.join("dir.toml"))
         .unwrap_err()
         .to_string();
     assert!(
         e.ends_with("cannot read file: the URDF is a directory, not a regular file"),
         "{e}"
     );
-    let fifo = d.0.join("pipe.urdf");
+    let fifo = d.join("pipe.urdf");
     let made = std::process::Command::new("mkfifo").arg(&fifo).status();
     if made.is_ok_and(|s| s.success()) {
         d.write("fifo.toml", "urdf = \"pipe.urdf\"\n");
-        let e = Robot::from_file(d.0.join("fifo.toml"))
+        let e = Robot::from_file(d.join("fifo.toml"))
             .unwrap_err()
             .to_string();
         assert_eq!(
@@ -403,8 +377,8 @@ fn special_files_are_refused_naming_the_path_and_kind() {
 #[test]
 fn files_above_the_size_cap_are_refused_naming_the_size() {
     assert_eq!(MAX_INPUT_FILE_BYTES, 16 * 1024 * 1024);
-    let d = TempDir::new("size");
-    let big = d.0.join("big.urdf");
+    let d = TempDir::new("flexjoint-urdf-input", "size");
+    let big = d.join("big.urdf");
     // a sparse file: no disk space used
     let f = std::fs::File::create(&big).unwrap();
     f.set_len(MAX_INPUT_FILE_BYTES + 1).unwrap();
@@ -417,7 +391,7 @@ fn files_above_the_size_cap_are_refused_naming_the_size() {
             big.display()
         )
     );
-    let ok = d.0.join("at-cap.txt");
+    let ok = d.join("at-cap.txt");
     let f = std::fs::File::create(&ok).unwrap();
     f.set_len(MAX_INPUT_FILE_BYTES).unwrap();
     drop(f);

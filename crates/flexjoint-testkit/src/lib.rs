@@ -5,7 +5,8 @@
 //!   (plant step, observer update, controller compute, RNEA/CRBA) performs
 //!   no heap allocation once its workspace is built;
 //! - [`cli`]: spawning the command-line binary from an integration test and
-//!   reading its output.
+//!   reading its output;
+//! - [`temp`]: a scratch directory removed when dropped ([`TempDir`]).
 //!
 //! # Counting allocations
 //! A `#[global_allocator]` must be declared in the test binary itself (a
@@ -33,5 +34,7 @@
 
 pub mod alloc;
 pub mod cli;
+pub mod temp;
 
 pub use alloc::{allocations_during, CountingAllocator};
+pub use temp::TempDir;
