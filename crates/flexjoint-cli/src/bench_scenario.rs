@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use flexjoint_core::{ControlInput, Estimate, FlexState, Measurement, ReferenceSample};
-use flexjoint_scenario::{build, reset, run, Built, Scenario};
+use flexjoint_scenario::{build, reset, run, Built, Registry, Scenario};
 use flexjoint_sim::IntegratorConfig;
 use nalgebra::DVector;
 use serde::Serialize;
@@ -103,7 +103,7 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
     for k in 0..periods {
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * dt;
-        xs.copy_from(built.plant.as_plant().state());
+        xs.copy_from(built.plant.state());
         built.sensors.measure(t, &xs, &mut y);
         let s0 = Instant::now();
         let est: &Estimate = match built.observer.as_mut() {
@@ -132,7 +132,6 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
         let s4 = Instant::now();
         built
             .plant
-            .as_plant_mut()
             .step(&tau, dt)
             .map_err(|e| CliError::Runtime(format!("{}: {e}", path.display())))?;
         let s5 = Instant::now();
@@ -162,13 +161,11 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
 
     // accuracy against a converged reference of the same scenario
     let q = link_positions(&mut built)?;
-    let reference_override = match built.plant.rapier() {
-        // rapier: the same plant with an eight times smaller step
-        Some(r) => format!("rapier.dt={:e}", r.config().dt / 8.0),
-        None => "integrator={kind=\"dormand_prince\", rtol=1e-11, atol=1e-12, min_step=1e-12}"
-            .to_owned(),
-    };
-    let mut reference = load(path, std::slice::from_ref(&reference_override))?;
+    let overrides = Registry::builtin()
+        .plant(&built.scenario.plant, &path.display().to_string())
+        .map_err(|e| CliError::Input(e.to_string()))?
+        .reference_overrides(&built.scenario);
+    let mut reference = load(path, &overrides)?;
     let q_ref = link_positions(&mut reference)?;
     let err = q
         .iter()
@@ -189,8 +186,8 @@ pub fn compute(path: &std::path::Path, runs: usize) -> Result<ScenarioBench, Cli
         realtime_factor: built.scenario.duration / run_wall_s,
         runs: runs.max(1),
         max_abs_error_vs_reference: err,
-        reference: reference_override,
-        plant: format!("{:?}", built.scenario.plant).to_lowercase(),
+        reference: overrides.join(" "),
+        plant: built.scenario.plant.clone(),
         integrator: built.scenario.integrator,
         build: if cfg!(debug_assertions) {
             "debug"

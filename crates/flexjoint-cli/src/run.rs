@@ -105,8 +105,12 @@ pub fn check_run_size(
     if allow_large {
         return Ok(());
     }
+    let registry = flexjoint_scenario::Registry::builtin();
+    let plant = registry
+        .plant(&scenario.plant, shown)
+        .map_err(|e| CliError::Input(e.to_string()))?;
     scenario
-        .check_run_size(shown)
+        .check_run_size(plant, shown)
         .map_err(|e| CliError::Input(format!("{e} (--allow-large runs it anyway)")))
 }
 

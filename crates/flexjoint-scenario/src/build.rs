@@ -3,19 +3,19 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use flexjoint_core::{
-    Controller, FlexState, Observer, Plant, ReferenceSample, Trajectory, Transmission,
-};
+use flexjoint_core::{Controller, FlexState, Observer, ReferenceSample, Trajectory, Transmission};
 use flexjoint_model::{gravity, Data, Robot};
 use flexjoint_observers::StateObserver;
-use flexjoint_rapier::{link_colliders, urdf_path, ContactProbe, RapierConfig, RapierPlant};
+use flexjoint_rapier::ContactProbe;
 use flexjoint_sim::{
-    Actuators, Constant, Disturbance, Fourier, LoopConfig, NativePlant, Quintic, Sensors, Sinusoid,
+    Actuators, Constant, Disturbance, Fourier, LoopConfig, Quintic, Sensors, Sinusoid,
 };
 use nalgebra::{DMatrix, DVector};
 
-use crate::config::{Mismatch, PlantKind, Scenario, TrajectoryConfig};
-use crate::kinds::{BuildContext, Registry, ResolvedController, ResolvedObserver};
+use crate::config::{Mismatch, Scenario, TrajectoryConfig};
+use crate::kinds::{
+    BuildContext, PlantContext, Registry, ResolvedController, ResolvedObserver, ScenarioPlant,
+};
 use crate::per_joint::PerJoint;
 use crate::{InFile, ScenarioError};
 
@@ -28,8 +28,8 @@ pub struct Built {
     /// The robot as the controller and observer believe it (with the
     /// scenario's mismatch applied).
     pub model_robot: Robot,
-    /// The plant a run steps (`plant = "native" | "rapier"`).
-    pub plant: ScenarioPlant,
+    /// The plant a run steps, of the kind `plant = "…"` names.
+    pub plant: Box<dyn ScenarioPlant>,
     /// Motor Coulomb friction `f_c` per joint (N·m), from
     /// `disturbance.motor_coulomb`.
     pub motor_coulomb: DVector<f64>,
@@ -60,54 +60,15 @@ pub struct Built {
     pub joint_names: Vec<String>,
 }
 
-/// The plant of a scenario: one of the two plants flexjoint ships.
-#[derive(Debug)]
-pub enum ScenarioPlant {
-    /// Equation (1) integrated by the configured integrator
-    /// (`plant = "native"`).
-    Native(Box<NativePlant>),
-    /// Rapier's multibody with port and tissue contact
-    /// (`plant = "rapier"`, docs/rapier.md).
-    Rapier(Box<RapierPlant>),
-}
-
-impl ScenarioPlant {
-    /// The plant through its trait.
-    #[must_use]
-    pub fn as_plant(&self) -> &dyn Plant {
-        match self {
-            Self::Native(p) => p.as_ref(),
-            Self::Rapier(p) => p.as_ref(),
-        }
-    }
-
-    /// The plant through its trait, for stepping.
-    pub fn as_plant_mut(&mut self) -> &mut dyn Plant {
-        match self {
-            Self::Native(p) => p.as_mut(),
-            Self::Rapier(p) => p.as_mut(),
-        }
-    }
-
-    /// The rapier plant, when it is the one.
-    #[must_use]
-    pub fn rapier(&self) -> Option<&RapierPlant> {
-        match self {
-            Self::Native(_) => None,
-            Self::Rapier(p) => Some(p),
-        }
-    }
-}
-
 impl Built {
-    /// The latest contact reading of the rapier plant, when the scenario
-    /// has an `[environment]`.
+    /// The latest contact reading of the plant, when it simulates contact
+    /// and the scenario has an `[environment]`.
     #[must_use]
     pub fn contact_probe(&self) -> Option<ContactProbe> {
-        match (self.plant.rapier(), &self.scenario.environment) {
-            (Some(r), Some(_)) => Some(r.probe()),
-            _ => None,
-        }
+        self.scenario
+            .environment
+            .as_ref()
+            .and_then(|_| self.plant.contact_probe())
     }
 }
 
@@ -238,6 +199,18 @@ fn build_with(
     dir: &Path,
     source: &str,
 ) -> Result<Built, ScenarioError> {
+    let plant_kind = registry.plant(&scenario.plant, source)?;
+    plant_kind.validate(&scenario, source)?;
+    if scenario.environment.is_some() && !plant_kind.simulates_contact() {
+        return Err(ScenarioError::invalid(
+            source,
+            "environment",
+            format!(
+                "plant = \"{}\" simulates no contact (plant = \"rapier\" does)",
+                scenario.plant
+            ),
+        ));
+    }
     let robot_path = dir.join(&scenario.robot);
     let mut robot = Robot::from_file(&robot_path)?;
     for j in &mut robot.joints {
@@ -281,22 +254,15 @@ fn build_with(
         n,
         source,
     )?;
-    let mut plant = match scenario.plant {
-        PlantKind::Native => ScenarioPlant::Native(Box::new(
-            NativePlant::new(&robot, scenario.integrator).in_file(source)?,
-        )),
-        PlantKind::Rapier => ScenarioPlant::Rapier(Box::new(rapier_plant(
-            &scenario,
-            &robot,
-            &robot_path,
-            source,
-        )?)),
-    };
-    let friction = match &mut plant {
-        ScenarioPlant::Native(p) => p.set_motor_friction(&motor_coulomb, &motor_smoothing),
-        ScenarioPlant::Rapier(p) => p.set_motor_friction(&motor_coulomb, &motor_smoothing),
-    };
-    friction.map_err(disturbance_error)?;
+    let mut plant = plant_kind.build(&PlantContext {
+        scenario: &scenario,
+        robot: &robot,
+        robot_path: &robot_path,
+        source,
+    })?;
+    plant
+        .set_motor_friction(&motor_coulomb, &motor_smoothing)
+        .map_err(disturbance_error)?;
     let sensors = Sensors::new(&robot.model, scenario.sensors, scenario.seed).in_file(source)?;
 
     let trajectory: Box<dyn Trajectory> = match &scenario.trajectory {
@@ -402,29 +368,6 @@ fn build_with(
     })
 }
 
-/// The rapier plant of a scenario: the robot's URDF collision shapes, the
-/// scenario's `[environment]` and `[rapier]` settings.
-fn rapier_plant(
-    scenario: &Scenario,
-    robot: &Robot,
-    robot_path: &Path,
-    source: &str,
-) -> Result<RapierPlant, ScenarioError> {
-    let urdf_file = urdf_path(robot_path).in_file(source)?;
-    let urdf = flexjoint_model::read_input_file(&urdf_file, "URDF")?;
-    let colliders =
-        link_colliders(&robot.model, &urdf, &urdf_file.display().to_string()).in_file(source)?;
-    RapierPlant::new(
-        robot,
-        colliders,
-        &scenario.environment.clone().unwrap_or_default(),
-        RapierConfig {
-            dt: scenario.rapier.dt,
-        },
-    )
-    .in_file(source)
-}
-
 /// The model-based observer of a resolved `[observer]` table, on the
 /// controller's (mismatched) model `model_robot`; `None` for kinds that are
 /// not model-based (`none`, `difference`). The Luenberger observer is
@@ -507,7 +450,6 @@ pub fn reset(built: &mut Built) -> Result<(), ScenarioError> {
     let initial = built.initial.clone();
     built
         .plant
-        .as_plant_mut()
         .reset(&initial)
         .map_err(ScenarioError::InitialState)?;
     built.controller.reset();

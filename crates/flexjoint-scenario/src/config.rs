@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use flexjoint_sim::{Bounds, IntegratorConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
 
-use crate::kinds::ComponentConfig;
+use crate::kinds::{ComponentConfig, PlantKind};
 use crate::per_joint::PerJoint;
 use crate::{InFile, ScenarioError};
 
@@ -39,9 +39,10 @@ pub struct Scenario {
     /// joints ten times softer).
     #[serde(default = "one")]
     pub stiffness_scale: f64,
-    /// Which plant simulates the robot.
-    #[serde(default)]
-    pub plant: PlantKind,
+    /// Which plant kind simulates the robot (`"native"`, the default, or
+    /// `"rapier"`; a [`Registry`](crate::Registry) may add others).
+    #[serde(default = "default_plant")]
+    pub plant: String,
     /// Settings of the rapier plant (used with `plant = "rapier"`).
     #[serde(default)]
     pub rapier: RapierSettings,
@@ -143,16 +144,8 @@ impl Default for DisturbanceConfig {
     }
 }
 
-/// Plant implementations.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlantKind {
-    /// The native flexible-joint plant of paper eq. (1).
-    #[default]
-    Native,
-    /// The rapier3d multibody plant with port and tissue contact
-    /// (docs/rapier.md).
-    Rapier,
+fn default_plant() -> String {
+    "native".to_owned()
 }
 
 /// The `[rapier]` table.
@@ -425,22 +418,9 @@ impl Scenario {
             );
         }
         if let Some(env) = &self.environment {
-            if self.plant != PlantKind::Rapier {
-                return Err(ScenarioError::invalid(
-                    source,
-                    "environment",
-                    "needs plant = \"rapier\" (the native plant has no contact)",
-                ));
-            }
             env.validate().in_file(source)?;
         }
-        if self.plant == PlantKind::Native {
-            self.integrator
-                .validate_for_period(self.control_period())
-                .in_file(source)?;
-        } else {
-            self.integrator.validate().in_file(source)?;
-        }
+        self.integrator.validate().in_file(source)?;
         self.sensors.validate().in_file(source)?;
         if let Some(id) = &self.identification {
             id.validate().in_file(source)?;
@@ -475,21 +455,14 @@ impl Scenario {
         self.duration * self.control_rate_hz + 1.0
     }
 
-    /// Estimated number of integrator steps and the key that sets the
-    /// step: `duration / integrator.step` for RK4, `duration /
-    /// integrator.max_step` (default the control period) for
-    /// Dormand–Prince, `duration / rapier.dt` for the rapier plant; at
+    /// Estimated number of integrator steps of `plant` and the key that
+    /// sets the step ([`PlantKind::step`]): `duration / integrator.step` for
+    /// RK4, `duration / integrator.max_step` (default the control period)
+    /// for Dormand–Prince, `duration / rapier.dt` for the rapier plant; at
     /// least one step per control period.
     #[must_use]
-    pub fn estimated_steps(&self) -> (f64, &'static str, f64) {
-        let (key, step) = match (self.plant, self.integrator) {
-            (PlantKind::Rapier, _) => ("rapier.dt", self.rapier.dt),
-            (PlantKind::Native, IntegratorConfig::Rk4 { step }) => ("integrator.step", step),
-            (PlantKind::Native, IntegratorConfig::DormandPrince { max_step, .. }) => (
-                "integrator.max_step",
-                max_step.unwrap_or_else(|| self.control_period()),
-            ),
-        };
+    pub fn estimated_steps(&self, plant: &dyn PlantKind) -> (f64, &'static str, f64) {
+        let (key, step) = plant.step(self);
         let steps = (self.duration / step).max(self.duration * self.control_rate_hz);
         (steps, key, step)
     }
@@ -502,7 +475,7 @@ impl Scenario {
     /// # Errors
     /// [`ScenarioError::Invalid`] naming `duration`, the rate or step and
     /// the estimate.
-    pub fn check_run_size(&self, source: &str) -> Result<(), ScenarioError> {
+    pub fn check_run_size(&self, plant: &dyn PlantKind, source: &str) -> Result<(), ScenarioError> {
         let samples = self.estimated_samples();
         if samples > MAX_SAMPLES {
             return Err(ScenarioError::invalid_value(
@@ -516,7 +489,7 @@ impl Scenario {
                 ),
             ));
         }
-        let (steps, key, step) = self.estimated_steps();
+        let (steps, key, step) = self.estimated_steps(plant);
         if steps > MAX_INTEGRATOR_STEPS {
             return Err(ScenarioError::invalid_value(
                 source,

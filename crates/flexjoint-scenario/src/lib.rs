@@ -24,23 +24,24 @@ mod run;
 mod summary;
 mod trace;
 
-pub use build::{build, mismatched, model_observer, reset, Built, ScenarioPlant};
+pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity};
 pub use compare::{
     compare_controllers, compare_one, markdown, ComparisonRow, COMPARED_LAWS, STIFFNESS_SCALES,
 };
 pub use config::{
-    ActuatorConfig, DisturbanceConfig, InitialState, MetricsConfig, Mismatch, PlantKind,
-    RapierSettings, Scenario, TrajectoryConfig, MAX_INTEGRATOR_STEPS, MAX_SAMPLES,
+    ActuatorConfig, DisturbanceConfig, InitialState, MetricsConfig, Mismatch, RapierSettings,
+    Scenario, TrajectoryConfig, MAX_INTEGRATOR_STEPS, MAX_SAMPLES,
 };
 pub use flexjoint_ident::{FitMethod, IdentificationConfig};
 pub use identify::{identify, Identified};
 pub use kinds::{
     model_based, AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig,
     ControllerKind, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation,
-    ExactConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig, NoObserverConfig,
-    ObserverKind, OpenLoopConfig, PdConfig, ProjectionConfig, Registry, Resolved,
-    ResolvedController, ResolvedObserver, StateObserverResult,
+    ExactConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig, NativePlantKind,
+    NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig, PlantContext, PlantKind,
+    ProjectionConfig, RapierPlantKind, Registry, Resolved, ResolvedController, ResolvedObserver,
+    ScenarioPlant, StateObserverResult,
 };
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series};
@@ -103,13 +104,16 @@ pub enum ScenarioError {
         /// What is wrong.
         message: String,
     },
-    /// A `[controller]` or `[observer]` names a kind that is not registered.
-    #[error("{file}: {table}.kind: unknown {table} kind '{kind}' (known: {})", known.join(", "))]
+    /// A `[controller]`, `[observer]` or `plant` names a kind that is not
+    /// registered.
+    #[error("{file}: {key}: unknown {table} kind '{kind}' (known: {})", known.join(", "))]
     UnknownKind {
         /// The scenario file.
         file: String,
-        /// `controller` or `observer`.
+        /// `controller`, `observer` or `plant`.
         table: String,
+        /// The key that names the kind (`controller.kind`, `plant`).
+        key: String,
         /// The kind as written.
         kind: String,
         /// The registered kinds, sorted.

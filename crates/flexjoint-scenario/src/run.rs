@@ -10,7 +10,7 @@ use serde_json::json;
 use std::io::Write;
 
 use crate::atomic::write_atomically;
-use crate::build::{reset, Built, ScenarioPlant};
+use crate::build::{reset, Built};
 use crate::plots::{write_figure, write_plots, Panel, Series};
 use crate::summary::{ContactMetrics, Metrics};
 use crate::trace::Trace;
@@ -123,7 +123,7 @@ pub fn run_recorded(
 ) -> Result<Option<SimError>, ScenarioError> {
     reset(built)?;
     let mut cl = ClosedLoop {
-        plant: built.plant.as_plant_mut(),
+        plant: built.plant.as_mut(),
         sensors: &mut built.sensors,
         observer: built
             .observer
@@ -163,22 +163,8 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
         "deflection_rate": { "rms": m.deflection_rate.rms, "max_abs": m.deflection_rate.max_abs },
         "torque": { "rms": m.torque.rms, "max_abs": m.torque.max_abs },
     });
-    match &built.plant {
-        ScenarioPlant::Native(p) => {
-            let stats = p.integrator().stats();
-            v["integrator"] = json!({
-                "config": built.scenario.integrator,
-                "steps": stats.steps,
-                "rejected": stats.rejected,
-                "evaluations": stats.evaluations,
-            });
-        }
-        ScenarioPlant::Rapier(rp) => {
-            v["rapier"] = json!({
-                "dt": rp.config().dt,
-                "steps": rp.rapier_steps(),
-            });
-        }
+    for (key, value) in built.plant.summary_fields(&built.scenario) {
+        v[key] = value;
     }
     v["plant"] = json!(built.scenario.plant);
     if let Some(c) = &m.contact {

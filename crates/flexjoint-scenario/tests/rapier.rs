@@ -102,7 +102,7 @@ fn a_misaligned_port_is_reported_as_touched() {
 #[test]
 fn bad_environment_values_are_one_line_errors_naming_the_key() {
     let p = scenario_path("tissue_contact.toml");
-    let cases: [(&str, &str); 5] = [
+    let cases: [(&str, &str); 4] = [
         (
             "environment.port.inner_radius=-0.001",
             "environment.port.inner_radius = -0.001: must be positive",
@@ -116,7 +116,6 @@ fn bad_environment_values_are_one_line_errors_naming_the_key() {
             "environment.tissue.normal = [0.0, 0.0, 0.0]: must not be zero",
         ),
         ("rapier.dt=-1.0", "rapier.dt = -1: must be a positive"),
-        ("plant=native", "environment: needs plant = \"rapier\""),
     ];
     for (o, want) in cases {
         let e = Scenario::from_file(&p, &[o.to_owned()])
@@ -124,6 +123,27 @@ fn bad_environment_values_are_one_line_errors_naming_the_key() {
             .to_string();
         assert!(e.contains(want), "{o}: {e}");
         assert!(e.contains("tissue_contact.toml"), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+    // the plant kind is resolved when the scenario is built: a plant that
+    // simulates no contact refuses an environment, an unknown one is named
+    for (o, want) in [
+        (
+            "plant=native",
+            "environment: plant = \"native\" simulates no contact (plant = \"rapier\" does)",
+        ),
+        (
+            "plant=mujoco",
+            "plant: unknown plant kind 'mujoco' (known: native, rapier)",
+        ),
+    ] {
+        let (s, dir) = Scenario::from_file(&p, &[o.to_owned()]).unwrap();
+        let e = flexjoint_scenario::build(s, &dir, "tissue_contact.toml")
+            .err()
+            .expect(o)
+            .to_string();
+        assert!(e.contains(want), "{o}: {e}");
+        assert!(e.starts_with("tissue_contact.toml: "), "{e}");
         assert_eq!(e.lines().count(), 1, "{e}");
     }
     // unknown keys in the environment tables are rejected with the key named

@@ -1,13 +1,15 @@
-//! Component kinds from outside the crate: a controller kind registered by
-//! the user runs from scenario text; unknown kinds and bad settings are one
+//! Component kinds from outside the crate: a controller kind and a plant
+//! kind registered by the user run from scenario text; unknown kinds and bad settings are one
 //! line naming the file, the key and the value.
 
 use std::path::Path;
 
 use flexjoint_core::{ControlInput, Controller, Error};
 use flexjoint_scenario::{
-    build, run, BuildContext, ControllerKind, PerJoint, Registry, Scenario, ScenarioError,
+    build, run, BuildContext, ControllerKind, PerJoint, PlantContext, PlantKind, Registry,
+    Scenario, ScenarioError, ScenarioPlant,
 };
+use flexjoint_sim::{IntegratorConfig, NativePlant};
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
@@ -109,5 +111,62 @@ fn a_registered_kinds_bad_settings_name_the_line_and_the_value() {
     assert!(
         m.contains("controller.torque") && m.contains("got 2"),
         "{m}"
+    );
+}
+
+/// `plant = "native_quarter_step"`: the native plant integrated by RK4 at a
+/// quarter of the control period, whatever `[integrator]` says.
+#[derive(Debug, Default)]
+struct QuarterStep;
+
+impl PlantKind for QuarterStep {
+    fn validate(&self, _: &Scenario, _: &str) -> Result<(), ScenarioError> {
+        Ok(())
+    }
+    fn step(&self, s: &Scenario) -> (&'static str, f64) {
+        ("control_rate_hz", s.control_period() / 4.0)
+    }
+    fn reference_overrides(&self, _: &Scenario) -> Vec<String> {
+        Vec::new()
+    }
+    fn build(&self, ctx: &PlantContext<'_>) -> Result<Box<dyn ScenarioPlant>, ScenarioError> {
+        let step = ctx.scenario.control_period() / 4.0;
+        let plant = NativePlant::new(ctx.robot, IntegratorConfig::Rk4 { step })
+            .map_err(|e| ScenarioError::invalid(ctx.source, "plant", e.to_string()))?;
+        Ok(Box::new(plant))
+    }
+}
+
+#[test]
+fn a_registered_plant_kind_runs_from_scenario_text() {
+    let text = TEXT.replace(
+        "duration = 0.05",
+        "duration = 0.05\nplant = \"native_quarter_step\"",
+    );
+    let mut r = registry();
+    r.register_plant::<QuarterStep>("native_quarter_step");
+    assert_eq!(
+        r.plant_kinds().collect::<Vec<_>>(),
+        ["native", "native_quarter_step", "rapier"]
+    );
+    let s = Scenario::from_toml_str(&text, "hold.toml", &[]).unwrap();
+    // the run-size estimate asks the plant kind for its step
+    let kind = r.plant(&s.plant, "hold.toml").unwrap();
+    assert_eq!(s.estimated_steps(kind).0, 0.05 * 4000.0);
+    let mut b = r.build(s, &dir(), "hold.toml").unwrap();
+    let out = run(&mut b, &mut |_| {}).unwrap();
+    assert!(out.error.is_none(), "{:?}", out.error);
+    // four RK4 steps per control period, 50 periods
+    let native = b.plant.as_any().downcast_ref::<NativePlant>().unwrap();
+    assert_eq!(native.integrator().stats().steps, 200);
+    let js = flexjoint_scenario::summary(&b, &out, "hold.toml");
+    assert_eq!(js["plant"], "native_quarter_step");
+    assert_eq!(js["integrator"]["steps"], 200);
+    // the built-in registry does not know it
+    let s = Scenario::from_toml_str(&text, "hold.toml", &[]).unwrap();
+    let m = build(s, &dir(), "hold.toml").err().unwrap().to_string();
+    assert_eq!(
+        m,
+        "hold.toml: plant: unknown plant kind 'native_quarter_step' (known: native, rapier)"
     );
 }

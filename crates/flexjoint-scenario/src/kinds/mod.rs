@@ -1,11 +1,12 @@
 //! Component kinds: the `[controller]` and `[observer]` tables of a scenario
-//! are `kind = "…"` plus that kind's own settings. Each kind owns its
-//! settings type (a serde struct), its construction and its findings for
-//! `flexjoint check`, behind one trait ([`ControllerKind`],
-//! [`ObserverKind`]); a [`Registry`] maps the `kind` strings to them.
+//! are `kind = "…"` plus that kind's own settings, and `plant = "…"` names
+//! the plant. Each kind owns its settings type (a serde struct), its
+//! construction and its findings for `flexjoint check`, behind one trait
+//! ([`ControllerKind`], [`ObserverKind`], [`PlantKind`]); a [`Registry`]
+//! maps the `kind` strings to them.
 //!
-//! The built-in kinds live one per file in `kinds/controllers/` and
-//! `kinds/observers/`, each registered by one line of
+//! The built-in kinds live one per file in `kinds/controllers/`,
+//! `kinds/observers/` and `kinds/plants/`, each registered by one line of
 //! [`Registry::builtin`]. A crate outside flexjoint adds its own kind the
 //! same way, without editing flexjoint:
 //!
@@ -47,6 +48,7 @@
 use std::any::Any;
 use std::collections::BTreeMap;
 use std::fmt;
+use std::sync::Arc;
 
 use flexjoint_analysis::{DesignContext, Finding};
 use flexjoint_core::{Controller, FlexState, Observer};
@@ -80,6 +82,7 @@ macro_rules! builtin_kinds {
 
 mod controllers;
 mod observers;
+mod plants;
 
 pub use controllers::{
     AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, OpenLoopConfig, PdConfig,
@@ -89,6 +92,7 @@ pub use observers::{
     model_based, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
     HighGainConfig, LuenbergerConfig, NoObserverConfig,
 };
+pub use plants::{NativePlantKind, PlantContext, PlantKind, RapierPlantKind, ScenarioPlant};
 
 /// A component table as written in a scenario: its `kind` and the rest of
 /// its keys, kept as TOML until a [`Registry`] resolves the kind.
@@ -557,6 +561,7 @@ fn settings_of<C: DeserializeOwned>(t: &toml::Table) -> Result<C, toml::de::Erro
 pub struct Registry {
     controllers: BTreeMap<String, Parse<dyn ControllerKind>>,
     observers: BTreeMap<String, Parse<dyn ObserverKind>>,
+    plants: BTreeMap<String, Arc<dyn PlantKind>>,
 }
 
 impl fmt::Debug for Registry {
@@ -564,6 +569,7 @@ impl fmt::Debug for Registry {
         f.debug_struct("Registry")
             .field("controllers", &self.controllers.keys().collect::<Vec<_>>())
             .field("observers", &self.observers.keys().collect::<Vec<_>>())
+            .field("plants", &self.plants.keys().collect::<Vec<_>>())
             .finish()
     }
 }
@@ -581,15 +587,18 @@ impl Registry {
         Self {
             controllers: BTreeMap::new(),
             observers: BTreeMap::new(),
+            plants: BTreeMap::new(),
         }
     }
 
-    /// The kinds flexjoint ships (docs/controllers.md, docs/observers.md).
+    /// The kinds flexjoint ships (docs/controllers.md, docs/observers.md,
+    /// docs/simulation.md and docs/rapier.md for the plants).
     #[must_use]
     pub fn builtin() -> Self {
         let mut r = Self::empty();
         controllers::register(&mut r);
         observers::register(&mut r);
+        plants::register(&mut r);
         r
     }
 
@@ -614,6 +623,16 @@ impl Registry {
         self
     }
 
+    /// Makes `plant = "<name>"` build `P` (replacing a kind of the same
+    /// name).
+    pub fn register_plant<P>(&mut self, name: &str) -> &mut Self
+    where
+        P: PlantKind + Default,
+    {
+        self.plants.insert(name.to_owned(), Arc::new(P::default()));
+        self
+    }
+
     /// The registered controller kinds, sorted.
     pub fn controller_kinds(&self) -> impl Iterator<Item = &str> {
         self.controllers.keys().map(String::as_str)
@@ -622,6 +641,29 @@ impl Registry {
     /// The registered observer kinds, sorted.
     pub fn observer_kinds(&self) -> impl Iterator<Item = &str> {
         self.observers.keys().map(String::as_str)
+    }
+
+    /// The registered plant kinds, sorted.
+    pub fn plant_kinds(&self) -> impl Iterator<Item = &str> {
+        self.plants.keys().map(String::as_str)
+    }
+
+    /// The plant kind a scenario's `plant = "<name>"` names.
+    ///
+    /// # Errors
+    /// [`ScenarioError::UnknownKind`]: `"<source>: plant: unknown plant
+    /// kind 'x' (known: native, rapier)"`.
+    pub fn plant(&self, name: &str, source: &str) -> Result<&dyn PlantKind, ScenarioError> {
+        self.plants
+            .get(name)
+            .map(AsRef::as_ref)
+            .ok_or_else(|| ScenarioError::UnknownKind {
+                file: source.to_owned(),
+                table: "plant".to_owned(),
+                key: "plant".to_owned(),
+                kind: name.to_owned(),
+                known: self.plants.keys().cloned().collect(),
+            })
     }
 
     /// Resolves a `[controller]` table.
@@ -662,6 +704,7 @@ fn resolve<K: ?Sized>(
         .ok_or_else(|| ScenarioError::UnknownKind {
             file: source.to_owned(),
             table: what.to_owned(),
+            key: format!("{what}.kind"),
             kind: c.kind.clone(),
             known: table.keys().cloned().collect(),
         })?;
@@ -712,6 +755,7 @@ mod tests {
                 table,
                 kind,
                 known,
+                ..
             } => {
                 assert_eq!(
                     (file.as_str(), table.as_str(), kind.as_str()),

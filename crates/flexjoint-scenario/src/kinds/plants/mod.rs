@@ -1,0 +1,106 @@
+//! The built-in plant kinds, one per file (docs/simulation.md,
+//! docs/rapier.md). A scenario names its plant with `plant = "<kind>"`;
+//! the plant reads its settings from the scenario's own tables
+//! (`[integrator]` for the native plant, `[rapier]` and `[environment]` for
+//! the rapier plant).
+
+use std::any::Any;
+use std::fmt;
+use std::path::Path;
+
+use flexjoint_core::Plant;
+use flexjoint_model::Robot;
+use flexjoint_rapier::ContactProbe;
+use nalgebra::DVector;
+
+use crate::config::Scenario;
+use crate::ScenarioError;
+
+// One line per kind: its file, its type and its `plant` string.
+builtin_kinds! { register_plant;
+    native { NativePlantKind => "native" },
+    rapier { RapierPlantKind => "rapier" },
+}
+
+/// What a plant kind's construction sees: the scenario (its plant tables),
+/// the true robot, the robot file's path (to find its URDF) and the
+/// scenario's name for messages.
+pub struct PlantContext<'a> {
+    /// The scenario as read (after overrides).
+    pub scenario: &'a Scenario,
+    /// The true robot, with the scenario's `stiffness_scale` applied.
+    pub robot: &'a Robot,
+    /// The robot file (robot TOML or URDF) the robot was read from.
+    pub robot_path: &'a Path,
+    /// The scenario's name in messages (its file).
+    pub source: &'a str,
+}
+
+/// A plant kind: `plant = "<name>"` in a scenario.
+///
+/// Implement it for a `Default` type and register it with
+/// [`Registry::register_plant`](crate::Registry::register_plant); the
+/// kind validates and reads the scenario tables it uses and builds a
+/// [`ScenarioPlant`].
+pub trait PlantKind: fmt::Debug + Send + Sync + 'static {
+    /// Checks the settings this plant reads against the scenario (for
+    /// instance an integrator step against the control period); called
+    /// before anything is built.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] (or the simulation crate's error) naming
+    /// the key and value.
+    fn validate(&self, scenario: &Scenario, source: &str) -> Result<(), ScenarioError>;
+
+    /// The key and value (s) of the step this plant integrates with, for
+    /// the run-size estimate ([`Scenario::estimated_steps`]).
+    fn step(&self, scenario: &Scenario) -> (&'static str, f64);
+
+    /// True when the plant simulates the contact of an `[environment]`
+    /// (default false: a scenario with an `[environment]` is refused).
+    fn simulates_contact(&self) -> bool {
+        false
+    }
+
+    /// `--set` overrides that turn the scenario into a converged reference
+    /// of itself (a much finer or tighter integration of the same plant),
+    /// for the accuracy column of `flexjoint bench`.
+    fn reference_overrides(&self, scenario: &Scenario) -> Vec<String>;
+
+    /// Builds the plant.
+    ///
+    /// # Errors
+    /// [`ScenarioError`] naming the scenario and the key of a setting the
+    /// plant rejects.
+    fn build(&self, ctx: &PlantContext<'_>) -> Result<Box<dyn ScenarioPlant>, ScenarioError>;
+}
+
+/// A plant built for a scenario: the [`Plant`] a run steps, with what the
+/// scenario layer asks of it besides stepping.
+pub trait ScenarioPlant: Plant + fmt::Debug {
+    /// Sets the motor-side Coulomb friction `f_c tanh(θ̇/v_m)` per joint
+    /// (N·m and rad/s), from `[disturbance]`.
+    ///
+    /// # Errors
+    /// [`flexjoint_core::Error`] for vectors of the wrong length or
+    /// negative or non-finite values.
+    fn set_motor_friction(
+        &mut self,
+        coulomb: &DVector<f64>,
+        smoothing: &DVector<f64>,
+    ) -> Result<(), flexjoint_core::Error>;
+
+    /// What summary.json records about this plant's integration, as
+    /// `(key, value)` pairs added at the top level (e.g. the integrator's
+    /// step statistics).
+    fn summary_fields(&self, scenario: &Scenario) -> Vec<(&'static str, serde_json::Value)>;
+
+    /// The latest contact reading, for a plant that simulates contact
+    /// (`None` by default).
+    fn contact_probe(&self) -> Option<ContactProbe> {
+        None
+    }
+
+    /// The plant as [`Any`], so that a caller can reach its own type.
+    fn as_any(&self) -> &dyn Any;
+}
