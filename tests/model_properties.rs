@@ -24,7 +24,7 @@ mod common;
 use common::{assert_close_mat, assert_close_vec, is_spd, mdot_fd};
 use flexjoint::model::spatial::{rpy_matrix, RigidInertia};
 use flexjoint::model::{
-    base_regressor, coriolis_matrix, crba, gravity, regressor, regressor_products, rnea,
+    aba, base_regressor, coriolis_matrix, crba, gravity, regressor, regressor_products, rnea,
     BaseParameters, Body, Data, GravityTerm, JointKind, JointLimits, Model, SplitMix64,
 };
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -262,6 +262,29 @@ proptest! {
         let (m, c, _) = terms(&model, &mut data, &q, &v);
         let n = &mdot - &c * 2.0;
         assert_close_mat("Ṁ − 2C skew", &n, &(-n.transpose()), FD_TOL, m.norm() * v.norm());
+    }
+
+    #[test]
+    fn aba_solves_the_equations_of_motion(
+        (specs, [q, v, tau, ..]) in tree_and_state(),
+        seed in any::<u64>(),
+    ) {
+        let model = build(&specs);
+        let n = model.dof();
+        let mut data = Data::new(&model);
+        // armature: zero on some joints, up to 2 kg·m² on others
+        let mut rng = SplitMix64(seed);
+        let armature = DVector::from_fn(n, |_, _| (rng.uniform(-1.0, 2.0)).max(0.0));
+        let (m, c, g) = terms(&model, &mut data, &q, &v);
+        let ddq = aba(&model, &mut data, &q, &v, &tau, &armature).unwrap().clone();
+        // (M + diag(a)) q̈ + C q̇ + G = τ, and RNEA of q̈ gives τ − a q̈
+        let m_a = &m + DMatrix::from_diagonal(&armature);
+        let scale = m_a.norm() * ddq.norm() + c.norm() * v.norm() + g.norm() + tau.norm();
+        let lhs = &m_a * &ddq + &c * &v + &g;
+        assert_close_vec("(M + diag a) q̈ + C q̇ + G = τ", &lhs, &tau, EXACT_TOL, scale);
+        let id = rnea(&model, &mut data, &q, &v, &ddq).unwrap().clone();
+        let expected = &tau - armature.component_mul(&ddq);
+        assert_close_vec("RNEA(q̈) = τ − a q̈", &id, &expected, EXACT_TOL, scale);
     }
 
     #[test]

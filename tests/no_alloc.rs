@@ -11,7 +11,7 @@ mod common;
 
 use common::{inertial, joint, link, robot};
 use flexjoint::model::{
-    base_regressor, coriolis_matrix, crba, forward_kinematics, gravity, kinetic_energy,
+    aba, base_regressor, coriolis_matrix, crba, forward_kinematics, gravity, kinetic_energy,
     potential_energy, regressor, regressor_products, rnea, BaseParameters, Data, GravityTerm,
     Model, SplitMix64,
 };
@@ -166,6 +166,8 @@ fn check_model(model: &Model) {
     // warm-up: one call of each (base_regressor sizes its buffer here)
     rnea(model, &mut data, &q, &v, &a).unwrap();
     crba(model, &mut data, &q).unwrap();
+    let armature = DVector::from_element(n, 0.5);
+    aba(model, &mut data, &q, &v, &a, &armature).unwrap();
     gravity(model, &mut data, &q).unwrap();
     coriolis_matrix(model, &mut data, &q, &v).unwrap();
     regressor(model, &mut data, &q, &v, &vr, &a).unwrap();
@@ -189,6 +191,10 @@ fn check_model(model: &Model) {
             (
                 "crba",
                 allocations(|| sink += crba(model, &mut data, &q).unwrap()[(0, 0)]),
+            ),
+            (
+                "aba",
+                allocations(|| sink += aba(model, &mut data, &q, &v, &a, &armature).unwrap()[0]),
             ),
             (
                 "gravity",

@@ -47,6 +47,12 @@ mod routh;
 mod stability;
 
 pub use design::{DesignConditions, DesignContext};
+
+/// The largest number of joints for which the analyses that work on dense
+/// joint-space or state-space matrices (eigenvalues, matrix exponentials,
+/// scans of `‖∂G/∂q‖₂`) run: they take O(n³) time per evaluation, so that
+/// above it `flexjoint check` skips them with a finding that says so.
+pub const MAX_DENSE_DOF: usize = 100;
 pub use finding::{has_errors, Finding, Severity};
 pub use linalg::{
     balance, balanced_eigenvalues, balanced_spectral_radius, eigenvalues, polynomial_roots,

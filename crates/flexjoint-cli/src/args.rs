@@ -62,10 +62,13 @@ pub fn joint_vector(
     };
     let values = parse_list(option, text)?;
     if values.len() != n {
-        let names = if joints.is_empty() {
-            "none".to_owned()
-        } else {
-            joints.join(",")
+        // at most 12 names, so that the message stays one readable line
+        let names = match joints {
+            [] => "none".to_owned(),
+            [first @ .., _] if joints.len() > 12 => {
+                format!("{},…,{}", first[..10].join(","), joints[joints.len() - 1])
+            }
+            _ => joints.join(","),
         };
         return Err(CliError::Input(format!(
             "{option}={text}: expected {n} values (one per joint of {}: {names}), got {}",

@@ -66,6 +66,8 @@ fn load(path: &std::path::Path, overrides: &[String]) -> Result<Built, CliError>
     let shown = path.display().to_string();
     let (s, dir) =
         Scenario::from_file(path, overrides).map_err(|e| CliError::Input(e.to_string()))?;
+    // the benchmark runs the scenario several times and a finer reference
+    crate::run::check_run_size(&s, &shown, false)?;
     build(s, &dir, &shown).map_err(|e| CliError::Input(e.to_string()))
 }
 

@@ -308,3 +308,117 @@ fn joint_data_outside_the_valid_range_exits_2_naming_key_and_value() {
         assert_eq!(out.status.code(), Some(0), "{r}: {err}");
     }
 }
+
+/// A serial chain of `n` elastic revolute joints (robot file, URDF and a
+/// PD scenario of `duration` seconds) in `d`; returns the scenario path.
+fn chain(d: &Path, n: usize, duration: f64) -> PathBuf {
+    let mut urdf = String::from("<robot name=\"chain\"><link name=\"l0\"/>\n");
+    let mut robot = String::from("urdf = \"chain.urdf\"\n");
+    for i in 1..=n {
+        let axis = if i % 2 == 1 { "0 1 0" } else { "1 0 0" };
+        urdf += &format!(
+            "<link name=\"l{i}\"><inertial><origin xyz=\"0 0 0.05\"/><mass value=\"0.1\"/>\
+             <inertia ixx=\"1e-4\" iyy=\"1e-4\" izz=\"1e-5\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/>\
+             </inertial></link>\n<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{p}\"/>\
+             <child link=\"l{i}\"/><origin xyz=\"0 0 0.1\"/><axis xyz=\"{axis}\"/>\
+             <limit lower=\"-3\" upper=\"3\" effort=\"100\" velocity=\"10\"/></joint>\n",
+            p = i - 1
+        );
+        robot += &format!(
+            "[joints.j{i}]\nstiffness = 1000.0\ngear_ratio = 100.0\nmotor_inertia = 1e-5\n\
+             motor_damping = 1e-4\n"
+        );
+    }
+    write(d, "chain.urdf", &(urdf + "</robot>"));
+    write(d, "chain.toml", &robot);
+    write(
+        d,
+        "chain_pd.toml",
+        &format!(
+            "robot = \"chain.toml\"\nduration = {duration}\ncontrol_rate_hz = 1000.0\n\
+             [trajectory]\nkind = \"constant\"\nposition = 0.0\n\
+             [controller]\nkind = \"pd\"\nkp = 1.0\nkd = 0.1\n"
+        ),
+    )
+}
+
+#[test]
+fn a_2000_joint_chain_runs_and_is_checked_and_a_larger_one_is_refused() {
+    // the hang guard is generous for unoptimised test builds; the release
+    // timings are in docs/benchmarks.md
+    let limit = std::time::Duration::from_secs(120);
+    let d = dir("chain-2000");
+    let scenario = chain(&d, 2000, 0.003);
+    let s = scenario.to_str().unwrap();
+    let out = run_within(&["check", s], limit);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("2000 joints: the linear analyses of the loop"),
+        "{stdout:.2000}"
+    );
+    assert!(
+        stdout.contains("[tomei] 2000 joints: the scan"),
+        "{stdout:.2000}"
+    );
+    let out_dir = d.join("out");
+    let out = run_within(&["run", s, "--out", out_dir.to_str().unwrap()], limit);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let trace = std::fs::read_to_string(out_dir.join("trace.csv")).unwrap();
+    assert_eq!(trace.lines().count(), 1 + 4, "header and 4 samples");
+    // the figures show the first 12 joints: at most 12 rows of 330 px
+    let png = std::fs::read(out_dir.join("position.png")).unwrap();
+    let height = u32::from_be_bytes([png[20], png[21], png[22], png[23]]);
+    assert!(height <= 12 * 330 + 60, "{height} px");
+
+    let d = dir("chain-4097");
+    let scenario = chain(&d, 4097, 0.003);
+    let out = run_within(&["check", scenario.to_str().unwrap()], limit);
+    assert_input_error(
+        &out,
+        &[
+            "chain.urdf",
+            "4097 moving joints, more than the limit of 4096",
+        ],
+    );
+}
+
+#[test]
+fn an_oversized_identification_or_benchmark_exits_2_naming_the_key() {
+    let scenario = identification_scenario();
+    let d = dir("identify-too-long");
+    let out = run_within(
+        &[
+            "identify",
+            &scenario,
+            "--out",
+            d.to_str().unwrap(),
+            "--set",
+            "identification.periods=100000000",
+        ],
+        FEW_SECONDS,
+    );
+    assert_input_error(
+        &out,
+        &[
+            "identification.toml",
+            "identification.periods = 100000000",
+            "more than the limit",
+        ],
+    );
+    let closed = shipped_scenario("closed_loop.toml");
+    let robot = closed.parent().unwrap().join("../rcmm.toml");
+    let text = std::fs::read_to_string(&closed)
+        .unwrap()
+        .replace(
+            "\"../rcmm.toml\"",
+            &format!("{:?}", robot.display().to_string()),
+        )
+        .replace("duration = 20.0", "duration = 1e9");
+    assert!(text.contains("duration = 1e9"), "closed_loop.toml changed");
+    let long = write(&d, "long.toml", &text);
+    let out = run_within(
+        &["bench", "--scenario", long.to_str().unwrap()],
+        FEW_SECONDS,
+    );
+    assert_input_error(&out, &["long.toml", "duration = 1000000000", "samples"]);
+}

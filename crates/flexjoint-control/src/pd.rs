@@ -1,5 +1,5 @@
 use flexjoint_analysis::format::{g, vec_str};
-use flexjoint_analysis::{DesignContext, Finding};
+use flexjoint_analysis::{DesignContext, Finding, MAX_DENSE_DOF};
 use flexjoint_core::{ControlInput, Controller, Error, Transmission};
 use flexjoint_model::{gravity, rnea, Data, Model, Robot};
 use nalgebra::DVector;
@@ -137,6 +137,17 @@ impl PdGravity {
         ctx: &DesignContext<'_>,
     ) -> Vec<Finding> {
         let chain = self.chain_stiffness();
+        if plant.dof() > MAX_DENSE_DOF {
+            return vec![Finding::info(
+                Finding::TOMEI,
+                format!(
+                    "{} joints: the scan of ‖∂G/∂q‖₂ for Tomei's condition is skipped above \
+                     {MAX_DENSE_DOF} joints (chain stiffness min_i K N² kp/(K + N² kp) = {})",
+                    plant.dof(),
+                    g(chain)
+                ),
+            )];
+        }
         let (alpha, at) = match crate::gains::gravity_gradient_bound_about(plant, q0) {
             Ok(v) => v,
             Err(e) => return vec![Finding::error(Finding::TOMEI, format!("∂G/∂q: {e}"))],

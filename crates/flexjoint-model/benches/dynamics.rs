@@ -6,7 +6,11 @@
 //!   robots/rcmm/rcmm.urdf;
 //! - `chain_rnea/N`, `chain_crba/N`: rnea and crba on generated serial
 //!   chains of N = 3 … 30 links, to show how the cost grows with the number
-//!   of joints.
+//!   of joints;
+//! - `chain_forward_crba/N`, `chain_forward_aba/N`: forward dynamics
+//!   `q̈ = (M + diag a)⁻¹ (τ − C q̇ − G)` on the same chains, by
+//!   mass_matrix_and_bias with a Cholesky solve and by aba, which sets the
+//!   size above which the native plant switches to aba.
 //!
 //! Each iteration uses the next of 64 random states (q inside the joint
 //! limits, velocities and accelerations in [−2, 2]). Run with
@@ -18,10 +22,12 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use flexjoint_model::linalg::cholesky_solve_in_place;
 use flexjoint_model::{
-    coriolis_matrix, crba, forward_kinematics, gravity, mass_matrix_and_bias, regressor, rnea,
+    aba, coriolis_matrix, crba, forward_kinematics, gravity, mass_matrix_and_bias, regressor, rnea,
     Data, Model, RandomStates,
 };
+use nalgebra::{DMatrix, DVector};
 
 /// Number of precomputed random states cycled through.
 const STATES: usize = 64;
@@ -152,6 +158,40 @@ fn chains(c: &mut Criterion) {
             b.iter(|| {
                 let s = next();
                 let _ = black_box(crba(m, &mut data, &st.q[s]));
+            });
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("chain_forward_crba");
+    for model in &models {
+        let n = model.dof();
+        let st = RandomStates::new(model, STATES, 0xBE_AC_11);
+        let mut data = Data::new(model);
+        let mut m = DMatrix::zeros(n, n);
+        let mut rhs = DVector::zeros(n);
+        g.bench_with_input(BenchmarkId::from_parameter(n), model, |b, model| {
+            b.iter(|| {
+                let s = next();
+                let _ = mass_matrix_and_bias(model, &mut data, &st.q[s], &st.v[s]);
+                m.copy_from(data.mass_matrix());
+                for i in 0..n {
+                    m[(i, i)] += 0.5;
+                    rhs[i] = st.a[s][i] - data.tau()[i];
+                }
+                black_box(cholesky_solve_in_place(&mut m, &mut rhs));
+            });
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("chain_forward_aba");
+    for model in &models {
+        let st = RandomStates::new(model, STATES, 0xBE_AC_11);
+        let mut data = Data::new(model);
+        let armature = DVector::from_element(model.dof(), 0.5);
+        g.bench_with_input(BenchmarkId::from_parameter(model.dof()), model, |b, m| {
+            b.iter(|| {
+                let s = next();
+                let _ = black_box(aba(m, &mut data, &st.q[s], &st.v[s], &st.a[s], &armature));
             });
         });
     }

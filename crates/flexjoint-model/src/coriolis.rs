@@ -59,6 +59,9 @@ pub fn coriolis_matrix<'a>(
         }
     }
     let cache = model.cache();
+    if data.coriolis.shape() != (n, n) {
+        data.coriolis = nalgebra::DMatrix::zeros(n, n); // sized on first use
+    }
     let cm = data.coriolis.as_mut_slice();
     cm.fill(0.0);
     for j in 0..n {

@@ -42,6 +42,10 @@ pub fn crba<'a>(
 pub(crate) fn mass_matrix_from_composites(model: &Model, data: &mut Data) {
     let n = model.dof();
     let cache = model.cache();
+    if data.mass_matrix.shape() != (n, n) {
+        // sized on first use (the articulated-body algorithm never needs it)
+        data.mass_matrix = nalgebra::DMatrix::zeros(n, n);
+    }
     let m = data.mass_matrix.as_mut_slice();
     for (i, b) in data.bodies.iter().enumerate() {
         let f = b.composite.mul_motion(&b.s);

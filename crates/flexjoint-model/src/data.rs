@@ -1,6 +1,6 @@
 //! The preallocated workspace of the dynamics algorithms.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::spatial::{Force, Motion, RigidInertia};
 use crate::Model;
@@ -24,6 +24,29 @@ pub struct Data {
     pub(crate) coriolis: DMatrix<f64>,
     pub(crate) regressor: DMatrix<f64>,
     pub(crate) base_regressor: DMatrix<f64>,
+    /// Per-body quantities of the articulated-body algorithm.
+    pub(crate) articulated: Vec<ArticulatedBody>,
+    /// Joint accelerations `q̈` of [`aba`](crate::aba).
+    pub(crate) ddq: DVector<f64>,
+}
+
+/// The per-body quantities of the articulated-body algorithm
+/// ([`aba`](crate::aba)), in world coordinates.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct ArticulatedBody {
+    /// Articulated-body inertia `I^A_i` (6×6, motion `[ω; v]` to force
+    /// `[n; f]`).
+    pub(crate) inertia: Matrix6<f64>,
+    /// Articulated bias force `p^A_i`.
+    pub(crate) bias: Vector6<f64>,
+    /// Velocity-product acceleration `c_i = v_λ × S_i q̇_i`.
+    pub(crate) c: Vector6<f64>,
+    /// `U_i = I^A_i S_i`.
+    pub(crate) u: Vector6<f64>,
+    /// `D_i = S_iᵀ U_i + armature_i`.
+    pub(crate) d: f64,
+    /// `u_i = τ_i − S_iᵀ p^A_i`.
+    pub(crate) torque: f64,
 }
 
 /// The world-frame quantities of one body.
@@ -78,7 +101,9 @@ pub(crate) struct CrossInertia {
 }
 
 impl Data {
-    /// Allocates a workspace for `model`.
+    /// Allocates a workspace for `model`: O(n) memory; the n × n and
+    /// n × 10n matrices (mass matrix, Coriolis matrix, regressor) are sized
+    /// by the first call that fills them.
     #[must_use]
     pub fn new(model: &Model) -> Self {
         let n = model.dof();
@@ -93,10 +118,12 @@ impl Data {
             cross_inertia: vec![CrossInertia::default(); n],
             tau: DVector::zeros(n),
             gravity: DVector::zeros(n),
-            mass_matrix: DMatrix::zeros(n, n),
-            coriolis: DMatrix::zeros(n, n),
-            regressor: DMatrix::zeros(n, 10 * n),
+            mass_matrix: DMatrix::zeros(0, 0),
+            coriolis: DMatrix::zeros(0, 0),
+            regressor: DMatrix::zeros(0, 0),
             base_regressor: DMatrix::zeros(n, 0),
+            articulated: vec![ArticulatedBody::default(); n],
+            ddq: DVector::zeros(n),
         }
     }
 
@@ -104,6 +131,12 @@ impl Data {
     #[must_use]
     pub fn dof(&self) -> usize {
         self.tau.len()
+    }
+
+    /// Joint accelerations of the last [`aba`](crate::aba) call.
+    #[must_use]
+    pub fn ddq(&self) -> &DVector<f64> {
+        &self.ddq
     }
 
     /// Joint torques of the last [`rnea`](crate::rnea) call.
@@ -154,11 +187,11 @@ impl Data {
 /// Body `i` and, unless `parent` is [`ROOT`](crate::model::ROOT), its parent
 /// (which precedes it).
 #[inline(always)]
-pub(crate) fn body_and_parent(
-    bodies: &mut [BodyState],
+pub(crate) fn body_and_parent<T>(
+    bodies: &mut [T],
     i: usize,
     parent: usize,
-) -> (&mut BodyState, Option<&BodyState>) {
+) -> (&mut T, Option<&T>) {
     let (done, rest) = bodies.split_at_mut(i);
     (&mut rest[0], done.get(parent))
 }
@@ -166,11 +199,11 @@ pub(crate) fn body_and_parent(
 /// Body `i` and, unless `parent` is [`ROOT`](crate::model::ROOT), its parent,
 /// both mutable (for the backward passes).
 #[inline(always)]
-pub(crate) fn body_and_parent_mut(
-    bodies: &mut [BodyState],
+pub(crate) fn body_and_parent_mut<T>(
+    bodies: &mut [T],
     i: usize,
     parent: usize,
-) -> (&mut BodyState, Option<&mut BodyState>) {
+) -> (&mut T, Option<&mut T>) {
     let (done, rest) = bodies.split_at_mut(i);
     (&mut rest[0], done.get_mut(parent))
 }

@@ -45,6 +45,7 @@
 
 #![warn(missing_docs)]
 
+mod aba;
 mod base;
 mod coriolis;
 mod crba;
@@ -62,6 +63,7 @@ pub mod spatial;
 mod urdf;
 mod xml;
 
+pub use aba::aba;
 pub use base::{
     base_regressor, parameter_names, BaseParameters, RandomStates, SplitMix64, PARAMETER_SUFFIXES,
 };
@@ -71,7 +73,7 @@ pub use data::Data;
 pub use error::{InertiaError, ModelError, ValueError};
 pub use input::{read_input_file, read_input_file_with_limit, MAX_INPUT_FILE_BYTES};
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
-pub use model::{check_inertia, Body, JointKind, JointLimits, Model, STANDARD_GRAVITY};
+pub use model::{check_inertia, Body, JointKind, JointLimits, Model, MAX_DOF, STANDARD_GRAVITY};
 pub use per_joint::PerJoint;
 pub use regressor::{regressor, regressor_products, GravityTerm};
 pub use rnea::{gravity, rnea};

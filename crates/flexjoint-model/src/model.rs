@@ -10,6 +10,14 @@ use crate::{InertiaError, ModelError};
 /// of the URDF root frame.
 pub const STANDARD_GRAVITY: f64 = 9.81;
 
+/// The largest number of moving joints a [`Model`] may have. The dynamics
+/// algorithms are O(n) in memory and the run is O(n) with the
+/// articulated-body algorithm, but the mass and Coriolis matrices, the
+/// regressor and the per-joint analyses of `flexjoint check` are O(n²) (a
+/// 4 096-joint mass matrix is 134 MB), so larger trees are refused with one
+/// line instead of exhausting memory.
+pub const MAX_DOF: usize = 4096;
+
 /// Kind of a moving joint. URDF `continuous` joints are revolute joints
 /// without position limits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -278,6 +286,16 @@ impl Model {
     /// not physically valid (see [`check_inertia`]).
     pub fn new(name: impl Into<String>, mut bodies: Vec<Body>) -> Result<Self, ModelError> {
         let path = "<model>";
+        if bodies.len() > MAX_DOF {
+            return Err(ModelError::invalid(
+                path,
+                "robot",
+                format!(
+                    "{} moving joints, more than the limit of {MAX_DOF} (docs/model.md)",
+                    bodies.len()
+                ),
+            ));
+        }
         for (i, b) in bodies.iter_mut().enumerate() {
             if let Some(p) = b.parent {
                 if p >= i {

@@ -65,6 +65,10 @@ pub fn regressor<'a>(
         v: -model.gravity(),
     };
     let cache = model.cache();
+    if data.regressor.shape() != (n, 10 * n) {
+        // sized on first use: n × 10n is the largest buffer of a workspace
+        data.regressor = DMatrix::zeros(n, 10 * n);
+    }
     let y = data.regressor.as_mut_slice();
     y.fill(0.0);
     let (vr, ar) = (vr.as_slice(), ar.as_slice());

@@ -85,7 +85,7 @@ pub(crate) fn bias_forces_and_composites(
 
 /// The fictitious base acceleration `a_0 = [0; −g]`.
 #[inline]
-fn base_acceleration(model: &Model) -> Motion {
+pub(crate) fn base_acceleration(model: &Model) -> Motion {
     Motion {
         w: Vector3::zeros(),
         v: -model.gravity(),

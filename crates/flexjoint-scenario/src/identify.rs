@@ -172,6 +172,17 @@ pub fn identify(
                 theta: None,
                 theta_dot: None,
             };
+            let plant = crate::Registry::builtin();
+            let plant = plant.plant(&s.plant, &source)?;
+            s.check_run_size(plant, &source).map_err(|e| match e {
+                ScenarioError::Invalid { message, .. } => ScenarioError::invalid_value(
+                    &source,
+                    "identification.periods",
+                    cfg.periods,
+                    format!("{duration} s of excitation ({period} s per period): {message}"),
+                ),
+                other => other,
+            })?;
             let rec = simulate(s, &dir, &source)?;
             rec.write_csv(&out.join("excitation.csv"), &joints, &prismatic)?;
             if let Some(e) = rec.error.clone() {

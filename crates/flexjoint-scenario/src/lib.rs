@@ -25,7 +25,7 @@ mod summary;
 mod trace;
 
 pub use build::{build, mismatched, model_observer, reset, Built};
-pub use check::{check, has_errors, hurwitz, Finding, Severity};
+pub use check::{check, has_errors, hurwitz, Finding, Severity, MAX_LINEAR_DOF};
 pub use compare::{
     compare_controllers, compare_one, markdown, ComparisonRow, COMPARED_LAWS, STIFFNESS_SCALES,
 };
@@ -44,7 +44,9 @@ pub use kinds::{
     ScenarioPlant, StateObserverResult,
 };
 pub use per_joint::PerJoint;
-pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series};
+pub use plots::{
+    plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series, MAX_PLOTTED_JOINTS,
+};
 pub use run::{run, run_recorded, summary, write_outputs, RunOutput};
 pub use summary::{ContactMetrics, Metrics, ObserverMetrics, PortMetrics, Stats};
 pub use trace::{ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};

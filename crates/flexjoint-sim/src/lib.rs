@@ -42,7 +42,7 @@ pub use integrator::{
     dormand_prince_stability, rk4_stability, Integrator, IntegratorConfig, IntegratorStats,
     OdeSystem,
 };
-pub use plant::{Energy, FlexibleDynamics, NativePlant};
+pub use plant::{Energy, FlexibleDynamics, ForwardDynamics, NativePlant, ABA_MIN_DOF};
 pub use rng::NoiseRng;
 pub use sensors::{Actuators, EncoderConfig, SensorConfig, Sensors};
 pub use trajectory::{Constant, Fourier, Quintic, Sinusoid};

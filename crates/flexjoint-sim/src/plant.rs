@@ -1,7 +1,7 @@
 //! The native flexible-joint plant, paper eq. (1).
 
 use flexjoint_core::{Error, FlexState, MotorFriction, Plant, Transmission};
-use flexjoint_model::{kinetic_energy, mass_matrix_and_bias, potential_energy, Data, Robot};
+use flexjoint_model::{aba, kinetic_energy, mass_matrix_and_bias, potential_energy, Data, Robot};
 use nalgebra::{DMatrix, DVector};
 
 use crate::integrator::{Integrator, IntegratorConfig, OdeSystem};
@@ -32,6 +32,13 @@ use crate::SimError;
 /// integrate the input power `Σ (τ_i + w_i) θ̇_i + d_i q̇_i` and the
 /// dissipated power `Σ F_i(q̇_i) q̇_i + B_i θ̇_i²`, so that the energy balance
 /// can be checked to integrator accuracy.
+///
+/// The link accelerations solve `(M(q) + diag(N_i² J_i over the rigid
+/// joints)) q̈ = r` (`r` the right-hand sides above less the inertia
+/// terms): with the mass matrix of the composite-rigid-body algorithm and
+/// a Cholesky factorisation (O(n³)) for robots of fewer than
+/// [`ABA_MIN_DOF`] joints, and with the articulated-body algorithm (O(n),
+/// [`aba`]) from there on (docs/simulation.md).
 #[derive(Debug, Clone)]
 pub struct FlexibleDynamics {
     robot: Robot,
@@ -44,6 +51,43 @@ pub struct FlexibleDynamics {
     qd: DVector<f64>,
     m: DMatrix<f64>,
     rhs: DVector<f64>,
+    /// The armature `N_i² J_i` of the rigid joints (zero for elastic ones)
+    /// when the articulated-body algorithm solves for `q̈`.
+    armature: Option<DVector<f64>>,
+}
+
+/// Number of joints from which [`ForwardDynamics::Auto`] solves for the
+/// link accelerations with the articulated-body algorithm instead of the
+/// mass matrix and a Cholesky factorisation (the crossover measured by the
+/// `chain_forward_*` benchmarks, docs/benchmarks.md).
+pub const ABA_MIN_DOF: usize = 12;
+
+/// How the native plant solves `(M + diag(N² J)) q̈ = r` for the link
+/// accelerations. Both give the same accelerations to rounding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum ForwardDynamics {
+    /// [`ForwardDynamics::MassMatrix`] below [`ABA_MIN_DOF`] joints,
+    /// [`ForwardDynamics::ArticulatedBody`] from there on.
+    #[default]
+    Auto,
+    /// The mass matrix of the composite-rigid-body algorithm and a
+    /// Cholesky factorisation: O(n³) time, O(n²) memory.
+    MassMatrix,
+    /// The articulated-body algorithm: O(n) time and memory.
+    ArticulatedBody,
+}
+
+impl ForwardDynamics {
+    /// True when the articulated-body algorithm is used for `n` joints.
+    #[must_use]
+    pub fn is_articulated(self, n: usize) -> bool {
+        match self {
+            Self::Auto => n >= ABA_MIN_DOF,
+            Self::MassMatrix => false,
+            Self::ArticulatedBody => true,
+        }
+    }
 }
 
 impl FlexibleDynamics {
@@ -69,12 +113,18 @@ impl OdeSystem for FlexibleDynamics {
         let n = self.n();
         self.q.copy_from(&x.rows(0, n));
         self.qd.copy_from(&x.rows(n, n));
-        mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.q, &self.qd)?;
-        let bias = self.data.tau();
-        for i in 0..n {
-            self.rhs[i] = -bias[i];
+        let articulated = self.armature.is_some();
+        if articulated {
+            // the bias C q̇ + G is part of the articulated-body algorithm
+            self.rhs.fill(0.0);
+        } else {
+            mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.q, &self.qd)?;
+            let bias = self.data.tau();
+            for i in 0..n {
+                self.rhs[i] = -bias[i];
+            }
+            self.m.copy_from(self.data.mass_matrix());
         }
-        self.m.copy_from(self.data.mass_matrix());
         let mut p_in = 0.0;
         let mut p_diss = 0.0;
         for (i, jp) in self.robot.joints.iter().enumerate() {
@@ -100,13 +150,26 @@ impl OdeSystem for FlexibleDynamics {
                 p_diss += jp.motor_damping * thd * thd;
             } else {
                 let nn = jp.gear_ratio;
-                self.m[(i, i)] += jp.reflected_inertia();
+                if !articulated {
+                    self.m[(i, i)] += jp.reflected_inertia();
+                }
                 self.rhs[i] += jp.rigid_drive(u, qd);
                 p_in += (u + fm) * nn * qd;
                 p_diss += jp.motor_damping * nn * nn * qd * qd;
             }
         }
-        if !cholesky_solve_in_place(&mut self.m, &mut self.rhs) {
+        if let Some(armature) = &self.armature {
+            let ddq = aba(
+                &self.robot.model,
+                &mut self.data,
+                &self.q,
+                &self.qd,
+                &self.rhs,
+                armature,
+            )
+            .map_err(|_| SimError::Singular { time: t })?;
+            self.rhs.copy_from(ddq);
+        } else if !cholesky_solve_in_place(&mut self.m, &mut self.rhs) {
             return Err(SimError::Singular { time: t });
         }
         for (i, jp) in self.robot.joints.iter().enumerate() {
@@ -169,12 +232,26 @@ pub struct NativePlant {
 }
 
 impl NativePlant {
-    /// A plant for `robot`, at rest at `q = 0`, `θ = 0`.
+    /// A plant for `robot`, at rest at `q = 0`, `θ = 0`, solving for the link
+    /// accelerations by [`ForwardDynamics::Auto`].
     ///
     /// # Errors
     /// [`SimError::Config`] for invalid integrator settings or joint data,
     /// or a wrong number of joint entries in `robot`.
     pub fn new(robot: &Robot, integrator: IntegratorConfig) -> Result<Self, SimError> {
+        Self::with_forward_dynamics(robot, integrator, ForwardDynamics::Auto)
+    }
+
+    /// A plant as [`NativePlant::new`] that solves for the link
+    /// accelerations as `forward` says.
+    ///
+    /// # Errors
+    /// As [`NativePlant::new`].
+    pub fn with_forward_dynamics(
+        robot: &Robot,
+        integrator: IntegratorConfig,
+        forward: ForwardDynamics,
+    ) -> Result<Self, SimError> {
         let n = robot.model.dof();
         if robot.joints.len() != n {
             return Err(SimError::Config(format!(
@@ -188,6 +265,19 @@ impl NativePlant {
                 .map_err(|e| SimError::Config(e.to_string()))?;
         }
         let data = Data::new(&robot.model);
+        let articulated = forward.is_articulated(n);
+        let armature = articulated.then(|| {
+            DVector::from_iterator(
+                n,
+                robot.joints.iter().map(|j| {
+                    if j.is_elastic() {
+                        0.0
+                    } else {
+                        j.reflected_inertia()
+                    }
+                }),
+            )
+        });
         let sys = FlexibleDynamics {
             robot: robot.clone(),
             data,
@@ -197,8 +287,13 @@ impl NativePlant {
             motor_friction: MotorFriction::none(n),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
-            m: DMatrix::zeros(n, n),
+            m: if articulated {
+                DMatrix::zeros(0, 0)
+            } else {
+                DMatrix::zeros(n, n)
+            },
             rhs: DVector::zeros(n),
+            armature,
         };
         Ok(Self {
             sys,

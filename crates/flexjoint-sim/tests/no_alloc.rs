@@ -1,5 +1,5 @@
 //! The hot paths of the simulation do not allocate: plant step (RK4 and
-//! Dormand–Prince), sensors, observer update, controller step and the loop
+//! Dormand–Prince, mass-matrix and articulated-body forward dynamics), sensors, observer update, controller step and the loop
 //! itself. A counting global allocator measures it; this file holds a
 //! single test so that no other test thread allocates meanwhile.
 
@@ -13,8 +13,8 @@ use flexjoint_core::{
 use flexjoint_model::Robot;
 use flexjoint_observers::FiniteDifference;
 use flexjoint_sim::{
-    Actuators, ClosedLoop, EncoderConfig, IntegratorConfig, LoopConfig, NativePlant, Sample,
-    SensorConfig, Sensors, Sinusoid,
+    Actuators, ClosedLoop, EncoderConfig, ForwardDynamics, IntegratorConfig, LoopConfig,
+    NativePlant, Sample, SensorConfig, Sensors, Sinusoid,
 };
 use flexjoint_testkit::allocations_during as allocations;
 use nalgebra::DVector;
@@ -43,15 +43,20 @@ fn hot_paths_do_not_allocate() {
             max_step: None,
         },
     ] {
-        let mut plant = NativePlant::new(&robot, cfg).unwrap();
-        plant.reset(&x0).unwrap();
-        plant.step(&tau, 1e-3).unwrap();
-        let a = allocations(|| {
-            for _ in 0..200 {
-                plant.step(&tau, 1e-3).unwrap();
-            }
-        });
-        assert_eq!(a, 0, "plant step with {cfg:?}");
+        for forward in [
+            ForwardDynamics::MassMatrix,
+            ForwardDynamics::ArticulatedBody,
+        ] {
+            let mut plant = NativePlant::with_forward_dynamics(&robot, cfg, forward).unwrap();
+            plant.reset(&x0).unwrap();
+            plant.step(&tau, 1e-3).unwrap();
+            let a = allocations(|| {
+                for _ in 0..200 {
+                    plant.step(&tau, 1e-3).unwrap();
+                }
+            });
+            assert_eq!(a, 0, "plant step with {cfg:?}, {forward:?}");
+        }
     }
 
     let enc = EncoderConfig {

@@ -295,3 +295,82 @@ fn step_rejects_bad_input_and_reports_divergence() {
         .unwrap_err();
     assert!(e.to_string().contains("joint"), "{e}");
 }
+
+/// URDF of a serial chain of `n` links, axes alternating y / x, 0.1 m and
+/// 0.1 kg each.
+fn chain_urdf(n: usize) -> String {
+    let mut s = String::from("<robot name=\"chain\"><link name=\"l0\"/>\n");
+    for i in 1..=n {
+        let axis = if i % 2 == 1 { "0 1 0" } else { "1 0 0" };
+        s += &format!(
+            "<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{p}\"/><child link=\"l{i}\"/>\
+             <origin xyz=\"0 0 0.1\"/><axis xyz=\"{axis}\"/>\
+             <limit lower=\"-3\" upper=\"3\" effort=\"100\" velocity=\"10\"/></joint>\n\
+             <link name=\"l{i}\"><inertial><origin xyz=\"0 0.002 0.05\"/><mass value=\"0.1\"/>\
+             <inertia ixx=\"1e-4\" ixy=\"0\" ixz=\"0\" iyy=\"1.1e-4\" iyz=\"0\" izz=\"1e-5\"/>\
+             </inertial></link>\n",
+            p = i - 1
+        );
+    }
+    s + "</robot>"
+}
+
+#[test]
+fn articulated_body_and_mass_matrix_forward_dynamics_agree() {
+    use flexjoint_sim::{ForwardDynamics, ABA_MIN_DOF};
+    // a chain above the switch, elastic and rigid joints mixed, with friction
+    let n = ABA_MIN_DOF + 3;
+    let model = Model::from_urdf_str(&chain_urdf(n), "chain.urdf").unwrap();
+    let joints = (0..n)
+        .map(|i| {
+            let f = Stribeck {
+                coulomb: 0.01,
+                stiction: 0.005,
+                viscous: 0.02,
+                stribeck: 20.0,
+                smoothing_velocity: 0.01,
+            };
+            if i % 3 == 2 {
+                JointParams::rigid(50.0, 2e-6, 1e-5, f)
+            } else {
+                JointParams::elastic(200.0 + 10.0 * i as f64, 50.0, 2e-6, 1e-5, f)
+            }
+        })
+        .collect();
+    let robot = Robot::from_parts(model, joints);
+    let cfg = IntegratorConfig::Rk4 { step: 1e-4 };
+    let mut auto = NativePlant::new(&robot, cfg).unwrap();
+    let mut crba =
+        NativePlant::with_forward_dynamics(&robot, cfg, ForwardDynamics::MassMatrix).unwrap();
+    let mut x = FlexState::zeros(n);
+    for i in 0..n {
+        let s = i as f64;
+        x.q[i] = 0.3 * (1.3 * s).sin();
+        x.qd[i] = 0.5 * (0.7 * s).cos();
+        x.theta[i] = 50.0 * (x.q[i] + 0.01 * (s - 5.0));
+        x.thetad[i] = 50.0 * x.qd[i] + (0.9 * s).sin();
+    }
+    let tau = DVector::from_fn(n, |i, _| 0.01 * (i as f64 - 7.0));
+    let (mut da, mut dc) = (FlexState::zeros(n), FlexState::zeros(n));
+    auto.derivative(&x, &tau, &mut da).unwrap();
+    crba.derivative(&x, &tau, &mut dc).unwrap();
+    let scale = dc.qd.amax().max(1.0);
+    for i in 0..n {
+        assert!(
+            (da.qd[i] - dc.qd[i]).abs() < 1e-10 * scale,
+            "q̈_{i}: {} vs {}",
+            da.qd[i],
+            dc.qd[i]
+        );
+        assert!((da.thetad[i] - dc.thetad[i]).abs() < 1e-10 * dc.thetad.amax().max(1.0));
+    }
+    // and one second of simulation stays together
+    auto.reset(&x).unwrap();
+    crba.reset(&x).unwrap();
+    for _ in 0..1000 {
+        auto.step(&tau, 1e-3).unwrap();
+        crba.step(&tau, 1e-3).unwrap();
+    }
+    let d = (&auto.state().q - &crba.state().q).amax();
+    assert!(d < 1e-9, "{d}");
+}

@@ -71,8 +71,11 @@ pub fn identification_scenario() -> String {
 }
 
 /// Runs the binary with `args`, killing it and failing the test when it
-/// has not finished after `limit`: a hang must fail, not block.
+/// has not finished after `limit`: a hang must fail, not block. Its output
+/// is read while it runs, so that a long output cannot fill the pipe and
+/// stall it.
 pub fn run_within(args: &[&str], limit: std::time::Duration) -> Output {
+    use std::io::Read;
     use std::process::Stdio;
     let start = std::time::Instant::now();
     let mut child = Cli::new(BIN)
@@ -83,15 +86,31 @@ pub fn run_within(args: &[&str], limit: std::time::Duration) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    while child.try_wait().unwrap().is_none() {
+    let drain = |mut pipe: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            let _ = pipe.read_to_end(&mut bytes);
+            bytes
+        })
+    };
+    let stdout = drain(Box::new(child.stdout.take().unwrap()));
+    let stderr = drain(Box::new(child.stderr.take().unwrap()));
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
         if start.elapsed() > limit {
             let _ = child.kill();
             let _ = child.wait();
             panic!("flexjoint {args:?} did not finish within {limit:?}");
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    Output {
+        status,
+        stdout: stdout.join().unwrap(),
+        stderr: stderr.join().unwrap(),
     }
-    child.wait_with_output().unwrap()
 }
 
 pub const FEW_SECONDS: std::time::Duration = std::time::Duration::from_secs(10);

@@ -102,6 +102,25 @@ use crate::kinds::Estimation;
 pub fn check(built: &mut Built) -> Vec<Finding> {
     let mut out = Vec::new();
     let ctx = Context::new(built);
+    if ctx.n > MAX_LINEAR_DOF {
+        out.push(Finding::warning(
+            Finding::LINEARISATION,
+            format!(
+                "{} joints: the linear analyses of the loop (eigenvalues, time scales, \
+                 discrete-time and integrator stability, the observer's error map) are \
+                 skipped above {MAX_LINEAR_DOF} joints, where their {}-state matrices \
+                 would take O(n³) time; the remaining checks follow",
+                ctx.n,
+                4 * ctx.n
+            ),
+        ));
+        observer::gain_findings(built, &ctx, &mut out);
+        gravity::findings(built, &ctx, &mut out);
+        design::findings(built, &ctx, &mut out);
+        encoders::findings(built, &ctx, &mut out);
+        built.controller.reset();
+        return out;
+    }
     match linear::linearise(
         &built.robot.model,
         &built.robot.joints,
@@ -130,6 +149,13 @@ pub fn check(built: &mut Built) -> Vec<Finding> {
     built.controller.reset();
     out
 }
+
+/// The largest number of joints for which [`check`] linearises the loop
+/// ([`flexjoint_analysis::MAX_DENSE_DOF`]): its analyses work on
+/// `4n`-state matrices (eigenvalues, matrix exponentials) in O(n³) time and
+/// O(n²) memory; above it they are skipped with a warning and the per-joint
+/// checks still run.
+pub const MAX_LINEAR_DOF: usize = flexjoint_analysis::MAX_DENSE_DOF;
 
 /// What every analysis needs about the scenario.
 struct Context {

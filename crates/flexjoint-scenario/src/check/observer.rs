@@ -33,6 +33,15 @@ pub(super) fn findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
     );
 }
 
+/// The observer's gain findings only, without its error map (for robots
+/// above [`MAX_LINEAR_DOF`](super::MAX_LINEAR_DOF) joints).
+pub(super) fn gain_findings(built: &Built, ctx: &Context, out: &mut Vec<Finding>) {
+    match components::model_observer_of(built, ctx) {
+        Ok(_) => out.extend(components::observer_gain_findings(built, ctx)),
+        Err(f) => out.extend(f),
+    }
+}
+
 /// Spectral radius of the observer's error map over one control period,
 /// linearised at the initial state at rest (friction slope at zero
 /// velocity) and moving outside the friction band (`q̇ = 10 v_s`).

@@ -2,6 +2,11 @@
 
 use super::*;
 
+/// The largest number of joints that get a row in the figures of
+/// [`write_plots`]: one row is 330 px high, so that a figure of a
+/// 2 000-joint chain would be a 660 000 px bitmap.
+pub const MAX_PLOTTED_JOINTS: usize = 12;
+
 /// Writes the figures of a run into `dir` (created if needed), each as PNG
 /// and SVG, one row per joint, `title` (the scenario name) on top:
 ///
@@ -18,13 +23,16 @@ use super::*;
 /// - `estimate_disturbance`: the disturbance estimate `sigma_hat`, with the
 ///   true `sigma` and the error when the trace has a `sigma` column.
 ///
+/// A robot of more than [`MAX_PLOTTED_JOINTS`] joints gets rows for the
+/// first [`MAX_PLOTTED_JOINTS`] only (trace.csv has them all).
+///
 /// Returns the paths written.
 ///
 /// # Errors
 /// A [`PlotError`] naming the file that cannot be written.
 pub fn write_plots(dir: &Path, trace: &Trace, title: &str) -> Result<Vec<PathBuf>, PlotError> {
     let names = trace.joint_names();
-    let joints = 0..names.len();
+    let joints = 0..names.len().min(MAX_PLOTTED_JOINTS);
     let t = trace.t.as_slice();
     let col = |name: &str, j: usize| trace.column(name, j).unwrap_or(&[]);
     let diff = |a: &str, b: &str, j: usize| -> Vec<f64> {

@@ -23,7 +23,7 @@ mod figures;
 
 use axis::*;
 use draw::*;
-pub use figures::write_plots;
+pub use figures::{write_plots, MAX_PLOTTED_JOINTS};
 
 /// DejaVu Sans, registered with plotters as the `sans-serif` family.
 static FONT_DATA: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
