@@ -16,11 +16,14 @@ mod build;
 mod check;
 mod compare;
 mod config;
+pub mod folder;
 mod identify;
 mod kinds;
+mod online;
 mod per_joint;
 mod plots;
 mod run;
+mod stream;
 mod summary;
 mod trace;
 
@@ -34,6 +37,10 @@ pub use config::{
     RapierSettings, Scenario, TrajectoryConfig, MAX_INTEGRATOR_STEPS, MAX_SAMPLES,
 };
 pub use flexjoint_ident::{FitMethod, IdentificationConfig};
+pub use folder::{
+    read_manifest, recover, verify_manifest, FileEntry, Manifest, ManifestError, RunStatus,
+    Staging, MANIFEST, PREVIOUS,
+};
 pub use identify::{identify, Identified};
 pub use kinds::{
     model_based, AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig,
@@ -42,11 +49,13 @@ pub use kinds::{
     ObserverKind, OpenLoopConfig, PdConfig, ProjectionConfig, Registry, Resolved,
     ResolvedController, ResolvedObserver, StateObserverResult,
 };
+pub use online::OnlineMetrics;
 pub use per_joint::PerJoint;
 pub use plots::{plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series};
-pub use run::{run, run_recorded, summary, write_outputs, RunOutput};
+pub use run::{run, run_recorded, run_recorded_until, summary, write_outputs, RunOutput};
+pub use stream::{run_streaming, run_to_folder, FolderRun, PLOT_POINTS};
 pub use summary::{ContactMetrics, Metrics, ObserverMetrics, PortMetrics, Stats};
-pub use trace::{ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};
+pub use trace::{quantity, ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};
 
 /// Errors of scenario handling. Every variant displays as one line that
 /// names the file and the key or value at fault; [`ScenarioError::is_input`]

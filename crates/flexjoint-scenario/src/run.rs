@@ -1,6 +1,7 @@
 //! Running a built scenario and writing its outputs.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use flexjoint_rapier::ContactProbe;
@@ -11,6 +12,7 @@ use std::io::Write;
 
 use crate::atomic::write_atomically;
 use crate::build::{reset, Built, ScenarioPlant};
+use crate::folder::{RunStatus, Staging, MANIFEST};
 use crate::plots::{write_figure, write_plots, Panel, Series};
 use crate::summary::{ContactMetrics, Metrics};
 use crate::trace::Trace;
@@ -20,8 +22,17 @@ use crate::ScenarioError;
 /// metrics and the error that stopped it, if any.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
-    /// Every recorded sample.
+    /// Every recorded sample ([`run`]), or the plotting copy of a streamed
+    /// run (every [`RunOutput::trace_stride`]-th sample and the last one,
+    /// [`run_streaming`](crate::run_streaming)).
     pub trace: Trace,
+    /// Number of samples recorded (data rows of trace.csv).
+    pub samples: usize,
+    /// Simulated time from the first to the last recorded sample, s.
+    pub span_s: f64,
+    /// 1 when [`RunOutput::trace`] holds every sample; else it holds every
+    /// `trace_stride`-th one (and the last).
+    pub trace_stride: usize,
     /// Metrics over the scenario's window.
     pub metrics: Metrics,
     /// Why the run stopped early.
@@ -34,7 +45,19 @@ impl RunOutput {
     /// Simulated time covered by the trace, s.
     #[must_use]
     pub fn simulated_s(&self) -> f64 {
-        self.trace.t.last().copied().unwrap_or(0.0) - self.trace.t.first().copied().unwrap_or(0.0)
+        self.span_s
+    }
+
+    /// How the run ended: completed, diverged ([`SimError::Diverged`]),
+    /// interrupted ([`SimError::Interrupted`]) or failed (any other error).
+    #[must_use]
+    pub fn status(&self) -> RunStatus {
+        match &self.error {
+            None => RunStatus::Completed,
+            Some(SimError::Diverged { .. }) => RunStatus::Diverged,
+            Some(SimError::Interrupted { .. }) => RunStatus::Interrupted,
+            Some(_) => RunStatus::Failed,
+        }
     }
 }
 
@@ -102,7 +125,11 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
         }
         metrics.contact = Some(cm);
     }
+    let span_s = trace.t.last().copied().unwrap_or(0.0) - trace.t.first().copied().unwrap_or(0.0);
     Ok(RunOutput {
+        samples: trace.len(),
+        span_s,
+        trace_stride: 1,
         trace,
         metrics,
         error: result,
@@ -121,6 +148,19 @@ pub fn run_recorded(
     built: &mut Built,
     recorder: &mut dyn Recorder,
 ) -> Result<Option<SimError>, ScenarioError> {
+    run_recorded_until(built, recorder, None)
+}
+
+/// [`run_recorded`] that stops at the next sample once `stop` is set
+/// (with [`SimError::Interrupted`]; [`ClosedLoop::run_until`]).
+///
+/// # Errors
+/// [`ScenarioError::InitialState`] if the initial state is rejected.
+pub fn run_recorded_until(
+    built: &mut Built,
+    recorder: &mut dyn Recorder,
+    stop: Option<&AtomicBool>,
+) -> Result<Option<SimError>, ScenarioError> {
     reset(built)?;
     let mut cl = ClosedLoop {
         plant: built.plant.as_plant_mut(),
@@ -135,7 +175,7 @@ pub fn run_recorded(
         joint_names: &built.joint_names,
     };
     Ok(cl
-        .run_with_disturbance(&built.loop_config, Some(&built.disturbance), recorder)
+        .run_until(&built.loop_config, Some(&built.disturbance), recorder, stop)
         .err())
 }
 
@@ -148,12 +188,12 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
         "scenario": scenario_file,
         "name": built.scenario.name,
         "robot": built.robot.name,
-        "status": if out.error.is_none() { "completed" } else { "failed" },
+        "status": out.status().as_str(),
         "error": out.error.as_ref().map(ToString::to_string),
         "duration_s": built.scenario.duration,
         "simulated_s": simulated,
         "control_rate_hz": built.scenario.control_rate_hz,
-        "samples": out.trace.len(),
+        "samples": out.samples,
         "wall_time_s": out.wall_time_s,
         "realtime_factor": if out.wall_time_s > 0.0 { simulated / out.wall_time_s } else { f64::INFINITY },
         "joints": built.joint_names,
@@ -212,30 +252,79 @@ pub fn summary(built: &Built, out: &RunOutput, scenario_file: &str) -> serde_jso
     v
 }
 
-/// Writes `trace.csv`, `summary.json` and then the figures of
-/// [`write_plots`](crate::write_plots) into `dir` (created if needed) and
-/// returns the paths written.
+/// File names a run writes besides its figures (for a folder written
+/// before manifests existed, see [`crate::folder`]).
+pub(crate) const RUN_FILES: [&str; 2] = ["trace.csv", "summary.json"];
+
+/// Writes `trace.csv`, `summary.json`, the figures of
+/// [`write_plots`](crate::write_plots) and `manifest.json` as one run
+/// folder `dir` (created if needed), by the rule of [`crate::folder`]: the
+/// files go to a staging folder first and replace the run in `dir` only
+/// once all are written (a completed run it replaces moves to
+/// `dir/previous/`). Returns the final paths, manifest last.
 ///
 /// # Errors
-/// [`ScenarioError::Output`] naming the file that could not be written, or
-/// [`ScenarioError::Plot`] for a figure.
+/// [`ScenarioError::Output`] naming the file or folder that could not be
+/// written, or [`ScenarioError::Plot`] for a figure (the data and the
+/// figures before it are then in place, with status `failed` in the
+/// manifest).
 pub fn write_outputs(
     dir: &Path,
     built: &Built,
     out: &RunOutput,
     scenario_file: &str,
 ) -> Result<Vec<PathBuf>, ScenarioError> {
-    std::fs::create_dir_all(dir).map_err(|e| ScenarioError::output(dir, e))?;
-    let csv = dir.join("trace.csv");
+    let staging = Staging::begin(dir, &RUN_FILES)?;
+    let csv = staging.path().join("trace.csv");
     write_atomically(&csv, |w| out.trace.write_csv(w))
         .map_err(|e| ScenarioError::output(&csv, e))?;
+    finish_run_folder(staging, vec![csv], built, out, scenario_file)
+}
+
+/// Writes summary.json and the figures of `out` into the staging folder,
+/// which already holds `written`, and commits it with the run's status
+/// (`failed` when a figure could not be written). Returns the final paths.
+pub(crate) fn finish_run_folder(
+    staging: Staging,
+    mut written: Vec<PathBuf>,
+    built: &Built,
+    out: &RunOutput,
+    scenario_file: &str,
+) -> Result<Vec<PathBuf>, ScenarioError> {
+    let result = write_summary_and_figures(staging.path(), built, out, scenario_file);
+    let (status, error) = match &result {
+        Ok(paths) => {
+            written.extend(paths.iter().cloned());
+            (out.status(), out.error.as_ref().map(ToString::to_string))
+        }
+        Err(e) => (RunStatus::Failed, Some(e.to_string())),
+    };
+    let finals: Vec<PathBuf> = written
+        .iter()
+        .filter_map(|p| p.file_name())
+        .map(|n| staging.dir().join(n))
+        .collect();
+    let manifest = staging.dir().join(MANIFEST);
+    staging.commit(status, error)?;
+    result?;
+    Ok(finals.into_iter().chain([manifest]).collect())
+}
+
+/// Writes `summary.json` and then the figures of `out` into `dir`; returns
+/// the paths written.
+fn write_summary_and_figures(
+    dir: &Path,
+    built: &Built,
+    out: &RunOutput,
+    scenario_file: &str,
+) -> Result<Vec<PathBuf>, ScenarioError> {
     let js = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&summary(built, out, scenario_file))
         .map_err(|e| ScenarioError::output(&js, e.into()))?;
     write_atomically(&js, |w| writeln!(w, "{text}")).map_err(|e| ScenarioError::output(&js, e))?;
     // Plots last: if they fail, the data is already on disk.
     let plots = write_plots(dir, &out.trace, &built.scenario.name)?;
-    let mut paths = vec![csv, js];
+    let mut paths = vec![js];
     paths.extend(plots);
     if let Some(c) = &out.trace.contact {
         // the tissue force and the port clearance over time

@@ -172,14 +172,20 @@ impl Trace {
             .map_or("", |(_, r, p)| if self.prismatic[j] { p } else { r })
     }
 
-    /// Writes the trace as CSV: a header `t [s],q.q1 [rad],…` then one row per sample.
-    ///
-    /// # Errors
-    /// I/O errors of the writer.
-    pub fn write_csv(&self, w: &mut dyn Write) -> std::io::Result<()> {
+    /// Number of recorded quantities per joint: [`QUANTITIES`], or the
+    /// first nine without an observer.
+    #[must_use]
+    pub fn quantities(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// The CSV header line (without the line break): `t [s],q.q1 [rad],…`,
+    /// one column per quantity and joint, then the contact columns when
+    /// they are enabled.
+    #[must_use]
+    pub fn csv_header(&self) -> String {
         let mut header = String::from("t [s]");
-        for (q, (name, _, _)) in QUANTITIES.iter().enumerate().take(self.columns.len()) {
-            let _ = q;
+        for (name, _, _) in QUANTITIES.iter().take(self.columns.len()) {
             for (j, joint) in self.joint_names.iter().enumerate() {
                 header.push_str(&format!(",{name}.{joint} [{}]", self.unit(name, j)));
             }
@@ -188,52 +194,67 @@ impl Trace {
             header
                 .push_str(",contact_force [N],contact_depth [m],port_clearance [m],port_force [N]");
         }
-        writeln!(w, "{header}")?;
-        let mut line = String::new();
+        header
+    }
+
+    /// Writes the trace as CSV: the [`Trace::csv_header`] then one row per
+    /// sample (time with six decimals, every value in `{:e}` notation, the
+    /// shortest text that reads back as the same `f64`).
+    ///
+    /// # Errors
+    /// I/O errors of the writer.
+    pub fn write_csv(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        writeln!(w, "{}", self.csv_header())?;
         for k in 0..self.t.len() {
-            line.clear();
-            line.push_str(&format!("{:.6}", self.t[k]));
+            write!(w, "{:.6}", self.t[k])?;
             for col in &self.columns {
                 for c in col {
-                    line.push_str(&format!(",{:e}", c[k]));
+                    write!(w, ",{:e}", c[k])?;
                 }
             }
             if let Some(c) = &self.contact {
                 for col in [&c.force, &c.depth, &c.port_clearance, &c.port_force] {
-                    line.push_str(&format!(",{:e}", col.get(k).copied().unwrap_or(f64::NAN)));
+                    write!(w, ",{:e}", col.get(k).copied().unwrap_or(f64::NAN))?;
                 }
             }
-            writeln!(w, "{line}")?;
+            writeln!(w)?;
         }
         Ok(())
+    }
+}
+
+/// Quantity `q` of [`QUANTITIES`] for joint `j` at sample `s`, with gear
+/// ratio `n` (the deflection `θ/N − q` and its rate need it).
+#[must_use]
+pub fn quantity(s: &Sample<'_>, q: usize, j: usize, n: f64) -> f64 {
+    let st = s.state;
+    match q {
+        0 => st.q[j],
+        1 => s.reference.q[j],
+        2 => st.qd[j],
+        3 => s.reference.qd[j],
+        4 => st.theta[j],
+        5 => st.thetad[j],
+        6 => s.tau[j],
+        7 => st.theta[j] / n - st.q[j],
+        8 => st.thetad[j] / n - st.qd[j],
+        9 => s.estimate.q[j],
+        10 => s.estimate.qd[j],
+        11 => s.estimate.theta[j],
+        12 => s.estimate.thetad[j],
+        13 => s.estimate.sigma[j],
+        14 => s.disturbance.map_or(0.0, |d| d[j]),
+        _ => f64::NAN,
     }
 }
 
 impl Recorder for Trace {
     fn record(&mut self, s: &Sample<'_>) {
         self.t.push(s.t);
-        let st = s.state;
         for j in 0..self.joint_names.len() {
             let n = self.gear[j];
-            let vals = [
-                st.q[j],
-                s.reference.q[j],
-                st.qd[j],
-                s.reference.qd[j],
-                st.theta[j],
-                st.thetad[j],
-                s.tau[j],
-                st.theta[j] / n - st.q[j],
-                st.thetad[j] / n - st.qd[j],
-                s.estimate.q[j],
-                s.estimate.qd[j],
-                s.estimate.theta[j],
-                s.estimate.thetad[j],
-                s.estimate.sigma[j],
-                s.disturbance.map_or(0.0, |d| d[j]),
-            ];
             for (q, col) in self.columns.iter_mut().enumerate() {
-                col[j].push(vals[q]);
+                col[j].push(quantity(s, q, j, n));
             }
         }
     }

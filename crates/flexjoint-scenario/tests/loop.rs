@@ -79,8 +79,10 @@ fn divergence_stops_with_time_joint_value_and_keeps_the_trace() {
     assert_eq!(csv.lines().count(), out.trace.len() + 1);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["status"], "failed");
+    assert_eq!(summary["status"], "diverged");
     assert!(summary["error"].as_str().unwrap().contains("joint q1"));
+    let manifest = flexjoint_scenario::verify_manifest(&d).unwrap();
+    assert_eq!(manifest.status, flexjoint_scenario::RunStatus::Diverged);
 }
 
 #[test]

@@ -6,6 +6,7 @@ use flexjoint_core::{
 };
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::sensors::{Actuators, Sensors};
 use crate::SimError;
@@ -204,6 +205,14 @@ impl Disturbance {
 pub trait Recorder {
     /// Called once per control sample, before the plant is advanced.
     fn record(&mut self, sample: &Sample<'_>);
+
+    /// Asked by the loop once per sample, right after [`Recorder::record`]:
+    /// `true` stops the run there with [`SimError::Interrupted`] (a trace
+    /// writer whose file can no longer be written, for instance). The
+    /// default never stops.
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 impl<F: FnMut(&Sample<'_>)> Recorder for F {
@@ -284,6 +293,27 @@ impl ClosedLoop<'_> {
         cfg: &LoopConfig,
         disturbance: Option<&Disturbance>,
         recorder: &mut dyn Recorder,
+    ) -> Result<usize, SimError> {
+        self.run_until(cfg, disturbance, recorder, None)
+    }
+
+    /// [`ClosedLoop::run_with_disturbance`] that can be stopped from outside:
+    /// after each recorded sample `t_k` (before the plant is advanced) the
+    /// loop reads `stop` (one relaxed atomic load; a signal handler or
+    /// another thread sets it) and asks [`Recorder::stop_requested`]; when
+    /// either says stop, the run ends with [`SimError::Interrupted`] at
+    /// `t_k`, every sample up to `t_k` recorded. The last sample `t_N`
+    /// always completes the run.
+    ///
+    /// # Errors
+    /// As [`ClosedLoop::run_with_disturbance`], and
+    /// [`SimError::Interrupted`] when stopped.
+    pub fn run_until(
+        &mut self,
+        cfg: &LoopConfig,
+        disturbance: Option<&Disturbance>,
+        recorder: &mut dyn Recorder,
+        stop: Option<&AtomicBool>,
     ) -> Result<usize, SimError> {
         let n = self.plant.dof();
         if !(cfg.control_period.is_finite() && cfg.control_period > 0.0) {
@@ -366,6 +396,9 @@ impl ClosedLoop<'_> {
             });
             if k == periods {
                 break;
+            }
+            if stop.is_some_and(|s| s.load(Ordering::Relaxed)) || recorder.stop_requested() {
+                return Err(SimError::Interrupted { time: t });
             }
             self.plant.step(&tau, dt).map_err(|e| match e {
                 flexjoint_core::Error::Diverged {

@@ -54,6 +54,13 @@ pub enum SimError {
         #[source]
         source: flexjoint_core::Error,
     },
+    /// The run was stopped from outside (a stop flag, e.g. set on SIGINT,
+    /// or a recorder that cannot go on) after the sample at `time`.
+    #[error("interrupted at t = {time:.6} s")]
+    Interrupted {
+        /// Time of the last recorded sample, s.
+        time: f64,
+    },
     /// An error reported by a component (plant, observer, controller).
     #[error("{0}")]
     Component(#[from] flexjoint_core::Error),

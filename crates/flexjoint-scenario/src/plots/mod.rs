@@ -378,18 +378,19 @@ mod tests {
             [dir.join("trace.csv"), dir.join("summary.json")]
         );
         check_figures(&dir, &BASIC, &paths);
-        assert_eq!(paths.len(), 2 + 2 * BASIC.len(), "{paths:?}");
+        assert_eq!(paths.len(), 3 + 2 * BASIC.len(), "{paths:?}");
+        assert_eq!(paths.last(), Some(&dir.join(crate::MANIFEST)));
         assert!(!dir.join("estimate_position.png").exists());
         let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
-    fn plot_errors_come_after_the_data() {
-        let (b, out) = run_file("open_loop.toml", &["duration=0.05"]);
+    fn plot_errors_name_the_figure() {
+        let (_, out) = run_file("open_loop.toml", &["duration=0.05"]);
         let dir = temp_dir("blocked");
         // a directory where the first figure should go: it cannot be written
         std::fs::create_dir_all(dir.join("position.png")).unwrap();
-        let err = write_outputs(&dir, &b, &out, "open_loop.toml").unwrap_err();
+        let err = crate::ScenarioError::from(write_plots(&dir, &out.trace, "blocked").unwrap_err());
         assert!(
             matches!(
                 &err,
@@ -399,7 +400,6 @@ mod tests {
         );
         assert!(err.to_string().contains("position.png"), "{err}");
         assert!(!err.is_input());
-        assert!(dir.join("trace.csv").is_file() && dir.join("summary.json").is_file());
         let _ = std::fs::remove_dir_all(&dir);
     }
 
