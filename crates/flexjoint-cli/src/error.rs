@@ -11,6 +11,9 @@ pub enum CliError {
     Input(String),
     /// A failure while computing on valid input: exit code 1.
     Runtime(String),
+    /// A run stopped by SIGINT or SIGTERM after writing its partial
+    /// outputs: exit code 1, the message printed as it is (no `error: `).
+    Interrupted(String),
 }
 
 impl CliError {
@@ -19,7 +22,7 @@ impl CliError {
     pub fn exit_code(&self) -> u8 {
         match self {
             Self::Input(_) => 2,
-            Self::Runtime(_) => 1,
+            Self::Runtime(_) | Self::Interrupted(_) => 1,
         }
     }
 }
@@ -27,7 +30,7 @@ impl CliError {
 impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let msg = match self {
-            Self::Input(m) | Self::Runtime(m) => m,
+            Self::Input(m) | Self::Runtime(m) | Self::Interrupted(m) => m,
         };
         // Always one line, whatever a library put into the message.
         let mut first = true;

@@ -2,6 +2,8 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use clap::Args;
@@ -110,12 +112,31 @@ pub fn check_run_size(
         .map_err(|e| CliError::Input(format!("{e} (--allow-large runs it anyway)")))
 }
 
-/// Runs the scenario; returns the report printed on stdout.
+/// The stop flag of a run: the first SIGINT (Ctrl-C) or SIGTERM sets it
+/// (the run stops at the next sample and writes its partial outputs); a
+/// second one, once it is set, ends the process at once with exit code 130.
+///
+/// # Errors
+/// [`CliError::Runtime`] when the handlers cannot be installed.
+fn stop_on_signals() -> Result<Arc<AtomicBool>, CliError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // registered first: exits when the flag is already set by an earlier signal
+        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
+            .map_err(|e| CliError::Runtime(format!("cannot install the SIGINT handler: {e}")))?;
+    }
+    Ok(stop)
+}
+
+/// Runs the scenario into the run folder `--out` (docs/simulation.md,
+/// "Output folder"); returns the report printed on stdout.
 ///
 /// # Errors
 /// [`CliError::Input`] for an invalid scenario, [`CliError::Runtime`] when
-/// the run diverged (after writing what it computed) or an output could
-/// not be written.
+/// the run diverged or failed (after writing what it computed) or an
+/// output could not be written, [`CliError::Interrupted`] when a signal
+/// stopped it (after writing the partial outputs).
 pub fn run(a: &RunArgs) -> Result<String, CliError> {
     let shown = a.scenario.display().to_string();
     let (scenario, dir) = flexjoint_scenario::Scenario::from_file(&a.scenario, &a.set)
@@ -124,21 +145,33 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
     crate::args::prepare_out_dir("--out", &a.out)?;
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
+    let stop = stop_on_signals()?;
     let mut progress = Progress::new();
-    let out = flexjoint_scenario::run(&mut built, &mut |f| progress.update(f))
-        .map_err(|e| CliError::Input(e.to_string()))?;
+    let folder = flexjoint_scenario::run_to_folder(
+        &mut built,
+        &a.out,
+        &shown,
+        &mut |f| progress.update(f),
+        Some(&stop),
+    );
     progress.finish();
-    let written = flexjoint_scenario::write_outputs(&a.out, &built, &out, &shown)
-        .map_err(|e| CliError::Runtime(e.to_string()))?;
-    let summary = flexjoint_scenario::summary(&built, &out, &shown);
+    let folder = folder.map_err(|e| {
+        if e.is_input() {
+            CliError::Input(e.to_string())
+        } else {
+            CliError::Runtime(e.to_string())
+        }
+    })?;
+    let (out, written) = (&folder.output, &folder.paths);
+    let summary = flexjoint_scenario::summary(&built, out, &shown);
     let mut report = String::new();
-    for p in &written {
+    for p in written {
         report.push_str(&format!("wrote {}\n", p.display()));
     }
     report.push_str(&format!(
         "{}: {} samples, {:.3} s simulated in {:.3} s wall ({:.0}× real time)\n",
         shown,
-        out.trace.len(),
+        out.samples,
         out.simulated_s(),
         out.wall_time_s,
         summary["realtime_factor"].as_f64().unwrap_or(0.0)
@@ -152,6 +185,13 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
         "torque max_abs [N·m]: {}\n",
         fmt_list(&summary["torque"]["max_abs"])
     ));
+    if let Some(err @ flexjoint_sim::SimError::Interrupted { .. }) = &out.error {
+        print!("{report}");
+        return Err(CliError::Interrupted(format!(
+            "{err}; partial outputs written to {}",
+            a.out.display()
+        )));
+    }
     if let Some(err) = &out.error {
         // everything computed so far is written; the failure is a runtime error
         print!("{report}");

@@ -488,7 +488,7 @@ fn run_divergence_exits_1_and_keeps_outputs() {
     assert!(csv.lines().count() > 10);
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["status"], "failed");
+    assert_eq!(summary["status"], "diverged");
 }
 
 #[test]
