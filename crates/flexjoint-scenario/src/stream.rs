@@ -5,9 +5,10 @@
 //! summary.json online ([`OnlineMetrics`], the same numbers as
 //! [`Metrics::compute`](crate::Metrics::compute) over the whole trace) and
 //! keeps in memory only a bounded copy for the figures: every `stride`-th
-//! sample and the last one, with `stride = ⌈samples / PLOT_POINTS⌉`
-//! (uniform decimation; a run of at most [`PLOT_POINTS`] samples keeps
-//! every sample, so its figures are those of [`run`](crate::run)). Memory
+//! sample and the last one, with `stride = ⌈periods / PLOT_POINTS⌉`
+//! (uniform decimation; a run of at most [`PLOT_POINTS`] control periods,
+//! 20 s at 1 kHz, keeps every sample, so its figures are those of
+//! [`run`](crate::run)). Memory
 //! therefore does not grow with the duration. [`run_to_folder`] puts this
 //! together with the run folder of [`crate::folder`]: what `flexjoint run`
 //! does.
@@ -28,8 +29,8 @@ use crate::run::{finish_run_folder, run_recorded_until, RunOutput, RUN_FILES};
 use crate::trace::{quantity, Trace};
 use crate::ScenarioError;
 
-/// Most samples per series the plotting copy of a streamed run keeps
-/// (about; the last sample is kept in addition).
+/// Most control periods per series the plotting copy of a streamed run
+/// keeps: at most `PLOT_POINTS + 1` samples (plus the last one).
 pub const PLOT_POINTS: usize = 20_000;
 
 /// The recorder of a streamed run: one CSV row per sample, the online
@@ -125,7 +126,8 @@ pub fn run_streaming<W: Write>(
     stop: Option<&AtomicBool>,
 ) -> Result<RunOutput, ScenarioError> {
     let total = built.loop_config.periods() + 1;
-    let stride = total.div_ceil(PLOT_POINTS).max(1);
+    // intervals, not samples: a 20 s run at 1 kHz (20 001 samples) keeps every sample
+    let stride = (total - 1).div_ceil(PLOT_POINTS).max(1);
     let with_observer = built.observer.is_some();
     let mut plot = Trace::new(
         &built.robot.model,
@@ -304,7 +306,7 @@ mod tests {
         let out = out.unwrap();
         assert_eq!(out.samples, 50_001);
         assert_eq!(out.trace_stride, 3);
-        assert!(out.trace.len() <= PLOT_POINTS + 1, "{}", out.trace.len());
+        assert!(out.trace.len() <= PLOT_POINTS + 2, "{}", out.trace.len());
         assert_eq!(out.trace.t.last().copied(), Some(50.0));
     }
 
