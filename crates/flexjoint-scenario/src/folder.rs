@@ -525,3 +525,140 @@ impl Staging {
         Ok(status == RunStatus::Completed)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("flexjoint-folder-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// Stages a run with `files` (name, content) in `out` and commits it.
+    fn commit(out: &Path, files: &[(&str, &str)], status: RunStatus) -> Vec<PathBuf> {
+        let s = Staging::begin(out, &["trace.csv", "summary.json"]).unwrap();
+        for (name, text) in files {
+            fs::write(s.path().join(name), text).unwrap();
+        }
+        s.commit(status, None).unwrap()
+    }
+
+    fn visible(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| !n.starts_with('.'))
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn the_last_completed_run_survives_any_number_of_failures() {
+        let out = dir("rule");
+        let paths = commit(
+            &out,
+            &[("trace.csv", "a"), ("a.png", "a")],
+            RunStatus::Completed,
+        );
+        assert_eq!(paths.last(), Some(&out.join(MANIFEST)));
+        let good = verify_manifest(&out).unwrap();
+        commit(&out, &[("trace.csv", "b")], RunStatus::Diverged);
+        commit(&out, &[("trace.csv", "c")], RunStatus::Interrupted);
+        assert_eq!(visible(&out), ["manifest.json", "previous", "trace.csv"]);
+        assert_eq!(fs::read_to_string(out.join("trace.csv")).unwrap(), "c");
+        assert_eq!(
+            verify_manifest(&out).unwrap().status,
+            RunStatus::Interrupted
+        );
+        assert_eq!(verify_manifest(&out.join(PREVIOUS)).unwrap(), good);
+        commit(&out, &[("trace.csv", "d")], RunStatus::Completed);
+        commit(&out, &[("trace.csv", "e")], RunStatus::Completed);
+        let prev = verify_manifest(&out.join(PREVIOUS)).unwrap();
+        assert_eq!(
+            fs::read_to_string(out.join("previous/trace.csv")).unwrap(),
+            "d"
+        );
+        assert_eq!(prev.status, RunStatus::Completed);
+        assert_eq!(visible(&out.join(PREVIOUS)), ["manifest.json", "trace.csv"]);
+        let _ = fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn a_commit_killed_halfway_is_finished_by_recover() {
+        let out = dir("journal");
+        commit(
+            &out,
+            &[("trace.csv", "old"), ("x.png", "old")],
+            RunStatus::Completed,
+        );
+        let old = verify_manifest(&out).unwrap();
+        // a second run staged, journal written, killed after moving one file of the old run
+        let s = Staging::begin(&out, &[]).unwrap();
+        fs::write(s.path().join("trace.csv"), "new").unwrap();
+        write_manifest(
+            s.path(),
+            &["trace.csv".to_owned()],
+            RunStatus::Completed,
+            None,
+            "t",
+        )
+        .unwrap();
+        let j = Journal {
+            staging: s.path().file_name().unwrap().to_string_lossy().into_owned(),
+            keep_current: true,
+        };
+        fs::write(out.join(JOURNAL), serde_json::to_string(&j).unwrap()).unwrap();
+        fs::create_dir_all(out.join(PREVIOUS_NEXT)).unwrap();
+        fs::rename(out.join("x.png"), out.join(PREVIOUS_NEXT).join("x.png")).unwrap();
+        assert!(matches!(
+            verify_manifest(&out),
+            Err(ManifestError::Pending { .. })
+        ));
+        recover(&out).unwrap();
+        assert_eq!(visible(&out), ["manifest.json", "previous", "trace.csv"]);
+        assert_eq!(fs::read_to_string(out.join("trace.csv")).unwrap(), "new");
+        assert_eq!(verify_manifest(&out.join(PREVIOUS)).unwrap(), old);
+        assert!(fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .all(|e| !e.file_name().to_string_lossy().starts_with('.')));
+        let _ = fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn a_folder_from_before_manifests_is_kept_as_the_previous_run() {
+        let out = dir("legacy");
+        fs::write(out.join("trace.csv"), "legacy").unwrap();
+        fs::write(out.join("summary.json"), "{\"status\": \"completed\"}").unwrap();
+        fs::write(out.join("old.png"), "png").unwrap();
+        fs::write(out.join("notes.txt"), "mine").unwrap();
+        commit(&out, &[("trace.csv", "new")], RunStatus::Completed);
+        assert_eq!(
+            visible(&out),
+            ["manifest.json", "notes.txt", "previous", "trace.csv"]
+        );
+        let prev = verify_manifest(&out.join(PREVIOUS)).unwrap();
+        let names: Vec<&str> = prev.files.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["old.png", "summary.json", "trace.csv"]);
+        let _ = fs::remove_dir_all(&out);
+    }
+
+    #[test]
+    fn a_manifest_cannot_name_files_outside_its_folder() {
+        let out = dir("names");
+        fs::write(
+            out.join(MANIFEST),
+            r#"{"format":1,"flexjoint_version":"x","status":"completed","files":[{"name":"../x","bytes":0,"sha256":""}]}"#,
+        )
+        .unwrap();
+        let e = verify_manifest(&out).unwrap_err().to_string();
+        assert!(e.contains("not a plain file name"), "{e}");
+        let _ = fs::remove_dir_all(&out);
+    }
+}
