@@ -47,7 +47,7 @@ pub fn run(a: &IdentifyArgs) -> Result<String, CliError> {
     let r = &id.report;
     let mut out = String::new();
     out.push_str(&format!(
-        "wrote {0}/identified.json, {0}/identified-model.toml, {0}/torque_validation.png\n",
+        "wrote {0}/identified.json, {0}/identified-model.toml, {0}/torque_validation.png, {0}/manifest.json\n",
         a.out.display()
     ));
     out.push_str(&format!(

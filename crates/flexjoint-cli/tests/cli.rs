@@ -658,6 +658,9 @@ fn identify_reports_a_joint_that_never_moves_as_unidentifiable() {
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
-    // the excitation record is kept
+    // the excitation record is kept, in a run folder marked failed
     assert!(d.join("out/excitation.csv").exists());
+    let m = flexjoint_scenario::verify_manifest(&d.join("out")).unwrap();
+    assert_eq!(m.status, flexjoint_scenario::RunStatus::Failed);
+    assert!(m.error.unwrap().contains("unidentifiable"));
 }

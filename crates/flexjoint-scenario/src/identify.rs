@@ -16,6 +16,7 @@ use flexjoint_sim::Sample;
 use nalgebra::{DMatrix, DVector};
 use serde_json::{json, Value};
 
+use crate::folder::{RunStatus, Staging};
 use crate::{
     build, plot_series, run_recorded, InitialState, Panel, PerJoint, Scenario, ScenarioError,
     Series, TrajectoryConfig,
@@ -57,6 +58,12 @@ pub struct Identified {
 /// scenario's own trajectory (or reads `identification.validation_data`).
 /// `progress` receives one line per stage.
 ///
+/// The files are written as one run folder `out` ([`crate::folder`]):
+/// into a staging folder first, then committed with manifest.json, status
+/// `completed`, `diverged` (a run of the excitation or validation
+/// diverged) or `failed` (any other runtime error; the files written up
+/// to then are kept). After bad input nothing in `out` changes.
+///
 /// # Errors
 /// Bad input ([`ScenarioError::is_input`]) for a bad scenario file, data
 /// file or identification setting: the scenario's errors,
@@ -77,13 +84,45 @@ pub fn identify(
     out: &Path,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Identified, ScenarioError> {
+    let staging = Staging::begin(out, &IDENTIFY_FILES)?;
+    let result = identify_into(path, overrides, staging.path(), out, progress);
+    let status = match &result {
+        Ok(_) => RunStatus::Completed,
+        Err(e) if e.is_input() => {
+            let _ = std::fs::remove_dir_all(staging.path());
+            return result;
+        }
+        Err(ScenarioError::Ident(
+            IdentError::ExcitationDiverged { .. } | IdentError::ValidationDiverged { .. },
+        )) => RunStatus::Diverged,
+        Err(_) => RunStatus::Failed,
+    };
+    let error = result.as_ref().err().map(ToString::to_string);
+    staging.commit(status, error)?;
+    result
+}
+
+/// File names `identify` writes besides its figures (for a folder written
+/// before manifests existed).
+const IDENTIFY_FILES: [&str; 4] = [
+    "excitation.csv",
+    "validation.csv",
+    "identified.json",
+    "identified-model.toml",
+];
+
+/// [`identify`] writing into `out` (the staging folder); `shown` is the
+/// output folder that error messages name.
+fn identify_into(
+    path: &Path,
+    overrides: &[String],
+    out: &Path,
+    shown: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Identified, ScenarioError> {
     let source = path.display().to_string();
     let (scenario, dir) = Scenario::from_file(path, overrides)?;
     let cfg = scenario.identification.clone().unwrap_or_default();
-    std::fs::create_dir_all(out).map_err(|source| ScenarioError::CreateDir {
-        path: out.to_path_buf(),
-        source,
-    })?;
 
     if cfg.data.is_none() {
         #[allow(clippy::cast_precision_loss)]
@@ -176,7 +215,7 @@ pub fn identify(
             rec.write_csv(&out.join("excitation.csv"), &joints, &prismatic)?;
             if let Some(e) = rec.error.clone() {
                 return Err(IdentError::ExcitationDiverged {
-                    record: out.join("excitation.csv"),
+                    record: shown.join("excitation.csv"),
                     source: e,
                 }
                 .into());

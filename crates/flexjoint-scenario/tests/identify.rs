@@ -37,6 +37,20 @@ fn simulated_noise_free_identification_recovers_friction() {
     .map(|s| (*s).to_owned())
     .collect();
     let id = identify(&file, &sets, &out, &mut |_| {}).unwrap();
+    // a run folder: every file listed with its hash, status completed
+    let m = flexjoint_scenario::verify_manifest(&out).unwrap();
+    assert_eq!(m.status, flexjoint_scenario::RunStatus::Completed);
+    for f in [
+        "excitation.csv",
+        "validation.csv",
+        "identified.json",
+        "identified-model.toml",
+    ] {
+        assert!(
+            m.files.iter().any(|e| e.name == f),
+            "{f} not in the manifest"
+        );
+    }
     let truth = id.truth.as_ref().unwrap();
     let est = flexjoint_ident::Fit::clone(&id.fit);
     let all: Vec<f64> = est
