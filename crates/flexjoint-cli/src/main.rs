@@ -1,7 +1,10 @@
 //! `flexjoint`: command-line tool of the flexjoint framework.
 //!
 //! - `flexjoint run SCENARIO --out DIR [--set KEY=VALUE]...`: run a scenario
-//!   and write trace.csv, summary.json and plots;
+//!   and write trace.csv (streamed while the loop runs), summary.json, plots
+//!   and manifest.json as a run folder (the last completed run kept in
+//!   DIR/previous/; docs/simulation.md); SIGINT stops the run at the next
+//!   sample and writes the partial outputs (exit 1);
 //! - `flexjoint check SCENARIO [--set KEY=VALUE]...`: validate and analyse a
 //!   scenario (exit 1 when a finding has severity error);
 //! - `flexjoint identify SCENARIO --out DIR [--set KEY=VALUE]...`: identify
@@ -16,7 +19,8 @@
 //!
 //! Bad input (unreadable or invalid file, wrong option values) prints one
 //! line `error: ...` to stderr and exits with code 2; a runtime failure
-//! exits with code 1.
+//! exits with code 1, and so does a run stopped by SIGINT or SIGTERM (one
+//! line `interrupted at t = ... s; partial outputs written to DIR`).
 
 mod args;
 mod bench;
@@ -42,7 +46,7 @@ use crate::error::CliError;
     version,
     about = "Run scenarios and inspect and benchmark robot models of the flexjoint framework",
     after_help = "Exit status: 0 on success, 2 for bad input (unreadable or invalid file, bad option \
-                  value; one line `error: ...` on stderr), 1 for a runtime failure."
+                  value; one line `error: ...` on stderr), 1 for a runtime failure or a run stopped by SIGINT."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -52,7 +56,7 @@ struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run a scenario: write DIR/trace.csv, DIR/summary.json and plots.
+    /// Run a scenario: write DIR/trace.csv, DIR/summary.json, plots and DIR/manifest.json (Ctrl-C stops it and writes the partial run).
     Run(run::RunArgs),
     /// Validate and analyse a scenario: stability, time scales, integrator, limits (exit 1 on errors).
     Check(check::CheckArgs),

@@ -200,7 +200,7 @@ fn sigint_writes_an_interrupted_run() {
     let good = verify_manifest(&o).unwrap();
     // long enough that the signal lands in the loop
     let f = shipped_scenario("closed_loop.toml");
-    let mut child = Command::new(BIN)
+    let child = Command::new(BIN)
         .args(["run", f.to_str().unwrap(), "--out", o.to_str().unwrap()])
         .args(["--set", "duration=600", "--set", "metrics.after_s=0"])
         .stdout(Stdio::null())
