@@ -498,16 +498,20 @@ impl Staging {
         Ok(paths)
     }
 
-    /// Gives the outputs of a folder written before manifests existed a
-    /// manifest, so that the commit moves or removes them as a run: status
-    /// `completed` when its summary.json (or identified.json) says so or
-    /// exists without a status, else `failed`. Returns true when it
-    /// completed. Nothing to adopt: false.
+    /// Gives the outputs of a folder written before manifests existed (one
+    /// of the run's own file names is there) a manifest listing those names
+    /// and the PNG/SVG figures, so that the commit moves or removes them as
+    /// a run: status `completed` unless its summary.json names another
+    /// status, then `failed`. Returns true when it completed; false when
+    /// there is nothing to adopt (a folder without any of the run's names is
+    /// left alone, figures included).
     fn adopt_legacy(&self) -> io::Result<bool> {
-        let names = legacy_outputs(&self.dir, &self.legacy_names);
-        if names.is_empty() {
+        // only a folder flexjoint wrote: one of the run's own names is there
+        // (figures alone may be anyone's, and are left alone)
+        if !self.legacy_names.iter().any(|n| self.dir.join(n).is_file()) {
             return Ok(false);
         }
+        let names = legacy_outputs(&self.dir, &self.legacy_names);
         let status = fs::read_to_string(self.dir.join("summary.json"))
             .ok()
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
@@ -646,7 +650,13 @@ mod tests {
         let prev = verify_manifest(&out.join(PREVIOUS)).unwrap();
         let names: Vec<&str> = prev.files.iter().map(|f| f.name.as_str()).collect();
         assert_eq!(names, ["old.png", "summary.json", "trace.csv"]);
+        // figures of someone else, without any flexjoint output: left alone
+        let other = dir("legacy-other");
+        fs::write(other.join("photo.png"), "png").unwrap();
+        commit(&other, &[("trace.csv", "new")], RunStatus::Completed);
+        assert_eq!(visible(&other), ["manifest.json", "photo.png", "trace.csv"]);
         let _ = fs::remove_dir_all(&out);
+        let _ = fs::remove_dir_all(&other);
     }
 
     #[test]
