@@ -1,9 +1,11 @@
 //! The hot paths of the simulation do not allocate: plant step (RK4 and
 //! Dormand–Prince), sensors, observer update, controller step and the loop
-//! itself. A counting global allocator measures it; this file holds a
+//! itself, with a stop flag read once per sample. A counting global
+//! allocator measures it; this file holds a
 //! single test so that no other test thread allocates meanwhile.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use flexjoint_control::{PdGravity, PdMode};
 use flexjoint_core::{
@@ -122,8 +124,10 @@ fn hot_paths_do_not_allocate() {
             actuators: &act,
             joint_names: &names,
         };
+        // with the stop flag read once per sample (never set here)
+        let stop = AtomicBool::new(false);
         allocations(|| {
-            cl.run(&cfg, &mut rec).unwrap();
+            cl.run_until(&cfg, None, &mut rec, Some(&stop)).unwrap();
         })
     };
     let short = count_run(0.1);
@@ -132,4 +136,36 @@ fn hot_paths_do_not_allocate() {
         short, long,
         "allocations grow with the run length: {short} vs {long}"
     );
+
+    // a flag set during sample 5 stops the run right after it is recorded
+    let mut plant = NativePlant::new(&robot, IntegratorConfig::Rk4 { step: 1e-3 }).unwrap();
+    plant.reset(&x0).unwrap();
+    let act = Actuators::unlimited(n);
+    let names: Vec<String> = robot.model.joint_names().map(str::to_owned).collect();
+    let stop = AtomicBool::new(false);
+    let mut recorded = 0;
+    let mut rec = |s: &Sample<'_>| {
+        recorded += 1;
+        if s.k == 5 {
+            stop.store(true, Ordering::Relaxed);
+        }
+    };
+    let mut cl = ClosedLoop {
+        plant: &mut plant,
+        sensors: &mut sensors,
+        observer: None,
+        controller: &mut pd,
+        trajectory: &traj,
+        actuators: &act,
+        joint_names: &names,
+    };
+    let e = cl
+        .run_until(&LoopConfig::new(1000.0, 1.0), None, &mut rec, Some(&stop))
+        .unwrap_err();
+    assert!(
+        matches!(e, flexjoint_sim::SimError::Interrupted { time } if (time - 5e-3).abs() < 1e-12),
+        "{e}"
+    );
+    assert_eq!(e.to_string(), "interrupted at t = 0.005000 s");
+    assert_eq!(recorded, 6);
 }
