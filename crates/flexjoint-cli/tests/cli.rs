@@ -488,7 +488,7 @@ fn run_divergence_exits_1_and_keeps_outputs() {
     assert!(csv.lines().count() > 10);
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["status"], "failed");
+    assert_eq!(summary["status"], "diverged");
 }
 
 #[test]
@@ -658,6 +658,9 @@ fn identify_reports_a_joint_that_never_moves_as_unidentifiable() {
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
-    // the excitation record is kept
+    // the excitation record is kept, in a run folder marked failed
     assert!(d.join("out/excitation.csv").exists());
+    let m = flexjoint_scenario::verify_manifest(&d.join("out")).unwrap();
+    assert_eq!(m.status, flexjoint_scenario::RunStatus::Failed);
+    assert!(m.error.unwrap().contains("unidentifiable"));
 }
