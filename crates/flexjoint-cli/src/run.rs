@@ -22,10 +22,66 @@ pub struct RunArgs {
     /// `--set controller.kp=[1e-3,1e-3,5e-3]` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Run a scenario above the size limits (more than 1e8 samples or 1e10
-    /// integrator steps; docs/simulation.md).
+    /// Run a scenario above the size limits (more than 1e8 samples, 1e10
+    /// integrator steps or a trace.csv over `--max-output-gb`;
+    /// docs/simulation.md).
     #[arg(long)]
     pub allow_large: bool,
+    /// Largest estimated size of trace.csv, in GB (10⁹ bytes), that runs
+    /// without `--allow-large`.
+    #[arg(long, value_name = "GB", default_value = "20")]
+    pub max_output_gb: String,
+}
+
+/// Average bytes of one trace.csv value with its separator: the shortest
+/// round-trip form of an `f64` (19.3 bytes on the shipped scenarios).
+const BYTES_PER_TRACE_VALUE: f64 = 20.0;
+
+/// Refuses a run whose trace.csv would exceed `--max-output-gb`, estimated
+/// as samples × columns × [`BYTES_PER_TRACE_VALUE`], unless `allow_large`.
+///
+/// # Errors
+/// [`CliError::Input`] for a `--max-output-gb` that is not a positive
+/// number, or naming `duration`, the estimate and the limit.
+fn check_output_size(
+    built: &flexjoint_scenario::Built,
+    shown: &str,
+    max_gb: &str,
+    allow_large: bool,
+) -> Result<(), CliError> {
+    let limit: f64 = max_gb
+        .parse()
+        .ok()
+        .filter(|x: &f64| x.is_finite() && *x > 0.0)
+        .ok_or_else(|| {
+            CliError::Input(format!(
+                "--max-output-gb={max_gb}: expected a positive number of GB"
+            ))
+        })?;
+    if allow_large {
+        return Ok(());
+    }
+    let columns = flexjoint_scenario::Trace::new(
+        &built.robot.model,
+        &built.robot.joints,
+        built.observer.is_some(),
+        0,
+    )
+    .csv_header()
+    .split(',')
+    .count();
+    let samples = built.scenario.estimated_samples();
+    #[allow(clippy::cast_precision_loss)]
+    let gb = samples * columns as f64 * BYTES_PER_TRACE_VALUE / 1e9;
+    if gb > limit {
+        return Err(CliError::Input(format!(
+            "{shown}: duration = {}: trace.csv would take about {gb:.3} GB ({samples:.3e} samples \
+             × {columns} columns), more than --max-output-gb = {limit} (--allow-large or a \
+             larger --max-output-gb runs it anyway)",
+            built.scenario.duration
+        )));
+    }
+    Ok(())
 }
 
 /// A progress bar on stderr, drawn only when stderr is a terminal and the
@@ -149,6 +205,7 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
     crate::args::prepare_out_dir("--out", &a.out)?;
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
+    check_output_size(&built, &shown, &a.max_output_gb, a.allow_large)?;
     let stop = stop_on_signals()?;
     let mut progress = Progress::new();
     let folder = flexjoint_scenario::run_to_folder(

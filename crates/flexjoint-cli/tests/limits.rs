@@ -174,6 +174,30 @@ fn oversized_runs_exit_2_naming_the_estimate_unless_allowed() {
         FEW_SECONDS,
     );
     assert_input_error(&out, &["duration = 1000000000000", "1.000e15 samples"]);
+    // within the sample limits, but trace.csv would outgrow --max-output-gb
+    let out_arg = o.to_str().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", f.to_str().unwrap(), "--out", out_arg];
+        args.extend_from_slice(extra);
+        run_within(&args, FEW_SECONDS)
+    };
+    let out = run(&["--set", "duration=30000"]);
+    assert_input_error(
+        &out,
+        &[
+            "closed_loop.toml: duration = 30000",
+            "trace.csv would take about",
+            "3.000e7 samples",
+            "more than --max-output-gb = 20",
+        ],
+    );
+    let out = run(&["--max-output-gb", "1e-6"]);
+    assert_input_error(&out, &["more than --max-output-gb = 0.000001"]);
+    let out = run(&["--max-output-gb", "0"]);
+    assert_input_error(
+        &out,
+        &["--max-output-gb=0: expected a positive number of GB"],
+    );
     // allowed, the run starts (and is still running) instead of aborting
     let mut child = Cli::new(BIN)
         .command()
