@@ -446,3 +446,23 @@ fn an_oversized_identification_or_benchmark_exits_2_naming_the_key() {
     );
     assert_input_error(&out, &["long.toml", "duration = 1000000000", "samples"]);
 }
+
+#[test]
+fn an_initial_state_beyond_the_bounds_exits_2_naming_the_key() {
+    for (set, needles) in [
+        (
+            "initial.q_dot=[1e6, 0.0, 0.0]",
+            [
+                "initial.q_dot",
+                "1000000 at joint q1 is beyond bounds.max_abs_q_dot = 1000",
+            ],
+        ),
+        (
+            "initial.theta=[1e300, 0.0, 0.0]",
+            ["initial.theta", "is beyond bounds.max_abs_deflection = 10"],
+        ),
+    ] {
+        let out = check_with(&[set]);
+        assert_input_error(&out, &["closed_loop.toml", needles[0], needles[1]]);
+    }
+}

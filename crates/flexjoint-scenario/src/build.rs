@@ -305,6 +305,7 @@ fn build_with(
     };
 
     let initial = initial_state(&scenario, &robot, trajectory.as_ref(), source)?;
+    initial_within_bounds(&initial, &scenario.bounds, &robot, &joint_names, source)?;
     let controller_kind = registry.controller(&scenario.controller, source)?;
     let observer_kind = registry.observer(&scenario.observer, source)?;
     let ctx = |table| BuildContext {
@@ -402,6 +403,58 @@ pub fn model_observer(
 /// The initial state: `q` from the file or the reference at t = 0, `θ` from
 /// the file or the static spring equilibrium `θ = N (q + K⁻¹ G(q))` of the
 /// true robot.
+/// Refuses an initial state the loop would report as diverged at `t = 0`:
+/// `|q|`, `|q̇|`, `|θ̇|` or the deflection `|θ/N − q|` of a joint beyond its
+/// `[bounds]`.
+fn initial_within_bounds(
+    x: &FlexState,
+    b: &flexjoint_sim::Bounds,
+    robot: &Robot,
+    names: &[String],
+    source: &str,
+) -> Result<(), ScenarioError> {
+    for (i, (jp, name)) in robot.joints.iter().zip(names).enumerate() {
+        // a rigid joint's θ = N q is imposed by the plant
+        let deflection = if jp.is_elastic() {
+            jp.deflection(x.q[i], x.theta[i])
+        } else {
+            0.0
+        };
+        for (key, v, bound, lim) in [
+            ("initial.q", x.q[i], "max_abs_q", b.max_abs_q),
+            ("initial.q_dot", x.qd[i], "max_abs_q_dot", b.max_abs_q_dot),
+            (
+                "initial.theta_dot",
+                x.thetad[i],
+                "max_abs_theta_dot",
+                b.max_abs_theta_dot,
+            ),
+            (
+                "initial.theta",
+                deflection,
+                "max_abs_deflection",
+                b.max_abs_deflection,
+            ),
+        ] {
+            if !(v.abs() <= lim) {
+                let what = if key == "initial.theta" {
+                    format!("the deflection θ/N − q = {v} of joint {name}")
+                } else {
+                    format!("{v} at joint {name}")
+                };
+                return Err(ScenarioError::invalid(
+                    source,
+                    key,
+                    format!(
+                        "{what} is beyond bounds.{bound} = {lim} (the run would stop at t = 0)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 fn initial_state(
     s: &Scenario,
     robot: &Robot,
