@@ -436,7 +436,7 @@ fn initial_within_bounds(
                 b.max_abs_deflection,
             ),
         ] {
-            if !(v.abs() <= lim) {
+            if v.is_nan() || v.abs() > lim {
                 let what = if key == "initial.theta" {
                     format!("the deflection θ/N − q = {v} of joint {name}")
                 } else {
