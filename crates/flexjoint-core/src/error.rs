@@ -1,14 +1,44 @@
+use std::borrow::Cow;
+
 use thiserror::Error as ThisError;
+
+/// `text` with its control characters (line breaks, tabs, NUL, escape, …)
+/// and the Unicode line and paragraph separators written as Rust escapes
+/// (`\n`, `\r`, `\t`, `\u{0}`): names, values and file paths taken from
+/// user input stay on the one line of the message that shows them. Text
+/// without such characters is returned as it is.
+///
+/// ```
+/// assert_eq!(flexjoint_core::escape_controls("link\narm"), "link\\narm");
+/// assert_eq!(flexjoint_core::escape_controls("q1"), "q1");
+/// ```
+#[must_use]
+pub fn escape_controls(text: &str) -> Cow<'_, str> {
+    let breaks = |c: char| c.is_control() || c == '\u{2028}' || c == '\u{2029}';
+    if !text.chars().any(breaks) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if breaks(c) {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    Cow::Owned(out)
+}
 
 /// Errors raised by components built on the core traits.
 ///
 /// Messages are lowercase, without a trailing period, and carry the offending
-/// value so that they can be shown to a user as one line.
+/// value so that they can be shown to a user as one line (control characters
+/// of names and messages are escaped, see [`escape_controls`]).
 #[derive(Debug, Clone, PartialEq, ThisError)]
 #[non_exhaustive]
 pub enum Error {
     /// A vector or matrix had the wrong length.
-    #[error("{what}: expected {expected} values, got {got}")]
+    #[error("{}: expected {expected} values, got {got}", escape_controls(what))]
     DimensionMismatch {
         /// What was being checked, e.g. `"torque"`.
         what: String,
@@ -18,7 +48,7 @@ pub enum Error {
         got: usize,
     },
     /// A parameter was outside its valid range.
-    #[error("{name} = {value}: {reason}")]
+    #[error("{} = {value}: {}", escape_controls(name), escape_controls(reason))]
     InvalidParameter {
         /// Full name of the parameter, e.g. `"joint q1: stiffness"`.
         name: String,
@@ -28,7 +58,11 @@ pub enum Error {
         reason: String,
     },
     /// A simulation or estimate left the finite or configured range.
-    #[error("diverged at t = {time} s: {quantity} of joint {joint} = {value}")]
+    #[error(
+        "diverged at t = {time} s: {} of joint {} = {value}",
+        escape_controls(quantity),
+        escape_controls(joint)
+    )]
     Diverged {
         /// Simulated time of the failure, s.
         time: f64,
@@ -40,7 +74,7 @@ pub enum Error {
         value: f64,
     },
     /// Any other invalid configuration.
-    #[error("{0}")]
+    #[error("{}", escape_controls(.0))]
     Invalid(String),
 }
 

@@ -52,7 +52,7 @@ mod joint;
 mod state;
 mod traits;
 
-pub use error::Error;
+pub use error::{escape_controls, Error};
 pub use friction::{check_motor_friction, motor_coulomb_friction, MotorFriction, Stribeck};
 pub use joint::{JointParams, Transmission, GEAR_RATIO_RANGE, MAX_MOTOR_INERTIA, MAX_STIFFNESS};
 pub use state::{ControlInput, Estimate, FlexState, Measurement, ReferenceSample};

@@ -1,14 +1,21 @@
+use flexjoint_core::escape_controls;
 use thiserror::Error;
 
 /// Errors of model loading and of the dynamics algorithms.
 ///
 /// Every variant displays as one line that names the file (or `<model>` for
-/// a model built in code), the element and the offending value.
+/// a model built in code), the element and the offending value; control
+/// characters of names, values and paths are shown escaped
+/// ([`flexjoint_core::escape_controls`]).
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ModelError {
     /// The file could not be read.
-    #[error("{path}: cannot read file: {source}")]
+    #[error(
+        "{}: cannot read file: {}",
+        escape_controls(path),
+        escape_controls(&source.to_string())
+    )]
     Io {
         /// The file.
         path: String,
@@ -16,7 +23,7 @@ pub enum ModelError {
         source: std::io::Error,
     },
     /// Malformed XML or TOML.
-    #[error("{path}: {message}")]
+    #[error("{}: {}", escape_controls(path), escape_controls(message))]
     Parse {
         /// The file.
         path: String,
@@ -24,7 +31,12 @@ pub enum ModelError {
         message: String,
     },
     /// Well-formed input whose content is not a valid model.
-    #[error("{path}: {element}: {message}")]
+    #[error(
+        "{}: {}: {}",
+        escape_controls(path),
+        escape_controls(element),
+        escape_controls(message)
+    )]
     Invalid {
         /// The file, or `<model>`.
         path: String,
@@ -49,7 +61,12 @@ pub enum ModelError {
 /// what is wrong. Displays as one line, `<key> = <value>: <message>` or
 /// `<key>: <message>` without a value.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
-#[error("{key}{}: {message}", shown_value(value.as_deref()))]
+#[error(
+    "{}{}: {}",
+    escape_controls(key),
+    escape_controls(&shown_value(value.as_deref())),
+    escape_controls(message)
+)]
 pub struct ValueError {
     /// The full key, e.g. `environment.port.inner_radius`.
     pub key: String,

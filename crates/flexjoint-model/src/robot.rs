@@ -266,15 +266,21 @@ pub fn describe_location(text: &str, offset: usize) -> String {
     let line = before.matches('\n').count() + 1;
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
     let col = start - line_start + 1;
+    // the line ends at a carriage return too (TOML refuses a lone one, and
+    // it would break the message's one line); other control characters are
+    // shown escaped
     let src: String = text[line_start..]
-        .lines()
+        .split(['\n', '\r'])
         .next()
         .unwrap_or("")
         .trim()
         .chars()
         .take(60)
         .collect();
-    format!("line {line}, column {col} (`{src}`)")
+    format!(
+        "line {line}, column {col} (`{}`)",
+        flexjoint_core::escape_controls(&src)
+    )
 }
 
 impl Robot {

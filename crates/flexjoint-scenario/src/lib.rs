@@ -9,6 +9,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use flexjoint_core::escape_controls;
 use flexjoint_model::{ModelError, ValueError};
 
 pub mod atomic;
@@ -56,7 +57,11 @@ pub use trace::{ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};
 #[non_exhaustive]
 pub enum ScenarioError {
     /// A scenario or robot file could not be read.
-    #[error("{}: cannot read file: {source}", path.display())]
+    #[error(
+        "{}: cannot read file: {}",
+        escape_controls(&path.display().to_string()),
+        escape_controls(&source.to_string())
+    )]
     Io {
         /// The file.
         path: PathBuf,
@@ -67,10 +72,11 @@ pub enum ScenarioError {
     /// Malformed TOML, or a table that does not match the schema (unknown
     /// key, wrong type, missing key).
     #[error(
-        "{file}{}: {}{}",
+        "{}{}: {}{}",
+        escape_controls(file),
         if *after_overrides { " (after --set overrides)" } else { "" },
-        location.as_deref().map(|l| format!("{l}: ")).unwrap_or_default(),
-        one_line(source.message())
+        escape_controls(&location.as_deref().map(|l| format!("{l}: ")).unwrap_or_default()),
+        escape_controls(&one_line(source.message()))
     )]
     Toml {
         /// The scenario file.
@@ -84,7 +90,7 @@ pub enum ScenarioError {
         source: Box<toml::de::Error>,
     },
     /// A malformed `--set key=value` override.
-    #[error("--set {assignment}: {message}")]
+    #[error("--set {}: {}", escape_controls(assignment), escape_controls(message))]
     Override {
         /// The override as given.
         assignment: String,
@@ -92,7 +98,13 @@ pub enum ScenarioError {
         message: String,
     },
     /// An invalid value, displayed as `<file>: <key>[ = <value>]: <message>`.
-    #[error("{file}: {key}{}: {message}", shown_value(value.as_deref()))]
+    #[error(
+        "{}: {}{}: {}",
+        escape_controls(file),
+        escape_controls(key),
+        escape_controls(&shown_value(value.as_deref())),
+        escape_controls(message)
+    )]
     Invalid {
         /// The scenario file.
         file: String,
@@ -104,7 +116,12 @@ pub enum ScenarioError {
         message: String,
     },
     /// A `[controller]` or `[observer]` names a kind that is not registered.
-    #[error("{file}: {table}.kind: unknown {table} kind '{kind}' (known: {})", known.join(", "))]
+    #[error(
+        "{}: {table}.kind: unknown {table} kind '{}' (known: {})",
+        escape_controls(file),
+        escape_controls(kind),
+        escape_controls(&known.join(", "))
+    )]
     UnknownKind {
         /// The scenario file.
         file: String,
@@ -118,9 +135,10 @@ pub enum ScenarioError {
     /// The settings of a `[controller]` or `[observer]` do not match its
     /// kind (unknown key, wrong type, missing key).
     #[error(
-        "{file}: {}: {}",
-        origin.clone().unwrap_or_else(|| format!("{table} (kind = \"{kind}\")")),
-        one_line(source.message())
+        "{}: {}: {}",
+        escape_controls(file),
+        escape_controls(&origin.clone().unwrap_or_else(|| format!("{table} (kind = \"{kind}\")"))),
+        escape_controls(&one_line(source.message()))
     )]
     Settings {
         /// The scenario file.
@@ -140,7 +158,7 @@ pub enum ScenarioError {
     #[error(transparent)]
     Model(#[from] ModelError),
     /// The model file of `model = "…"` is not usable.
-    #[error("{file}: model: {source}")]
+    #[error("{}: model: {source}", escape_controls(file))]
     ModelFile {
         /// The scenario file.
         file: String,
@@ -150,7 +168,12 @@ pub enum ScenarioError {
     },
     /// A component (sensors, plant, controller, observer) rejected its
     /// settings, displayed as `<file>: [<key>: ]<error>`.
-    #[error("{file}: {}{source}", key_prefix(key.as_deref()))]
+    #[error(
+        "{}: {}{}",
+        escape_controls(file),
+        escape_controls(&key_prefix(key.as_deref())),
+        escape_controls(&source.to_string())
+    )]
     Component {
         /// The scenario file.
         file: String,
@@ -161,7 +184,7 @@ pub enum ScenarioError {
         source: flexjoint_core::Error,
     },
     /// The native plant or its integrator rejected the settings.
-    #[error("{file}: {source}")]
+    #[error("{}: {}", escape_controls(file), escape_controls(&source.to_string()))]
     Sim {
         /// The scenario file.
         file: String,
@@ -170,7 +193,7 @@ pub enum ScenarioError {
         source: flexjoint_sim::SimError,
     },
     /// The rapier plant could not be built.
-    #[error("{file}: {source}")]
+    #[error("{}: {}", escape_controls(file), escape_controls(&source.to_string()))]
     Rapier {
         /// The scenario file.
         file: String,
@@ -182,7 +205,7 @@ pub enum ScenarioError {
     #[error("initial state: {0}")]
     InitialState(#[source] flexjoint_core::Error),
     /// Settings could not be written as TOML.
-    #[error("{what}: {source}")]
+    #[error("{}: {}", escape_controls(what), escape_controls(&source.to_string()))]
     Serialize {
         /// What was being written: a kind, or the scenario file.
         what: String,

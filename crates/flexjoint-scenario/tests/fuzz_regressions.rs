@@ -1,0 +1,97 @@
+//! Inputs found by the fuzz targets (fuzz/: scenario, set_override),
+//! reduced to what each one needs: every error displays as one line and
+//! nothing panics or overflows the stack.
+
+use std::path::Path;
+
+use flexjoint_scenario::{build, Scenario, ScenarioError};
+
+const PD: &str = include_str!("../../../robots/rcmm/scenarios/pd.toml");
+
+fn scenarios() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/scenarios")
+}
+
+/// The message of an error, checked to be one non-empty line.
+fn one_line(e: &ScenarioError) -> String {
+    let msg = e.to_string();
+    assert!(!msg.is_empty());
+    assert!(
+        !msg.contains(['\n', '\r', '\u{2028}', '\u{2029}']),
+        "several lines: {msg:?}"
+    );
+    msg
+}
+
+/// The error of reading `text` (with `overrides`) and, when it reads, of
+/// building it against the shipped RCMM files.
+fn error(text: &str, overrides: &[&str]) -> String {
+    let o: Vec<String> = overrides.iter().map(|s| (*s).to_owned()).collect();
+    let e = match Scenario::from_toml_str(text, "fuzz.toml", &o) {
+        Ok(s) => build(s, &scenarios(), "fuzz.toml")
+            .err()
+            .expect("the scenario is refused"),
+        Err(e) => e,
+    };
+    one_line(&e)
+}
+
+#[test]
+fn a_lone_carriage_return_ends_the_quoted_line() {
+    let e = error("# the EHG\rO of eq. (6)\nrobot = \"../rcmm.toml\"\n", &[]);
+    assert!(
+        e.starts_with("fuzz.toml: line 1, column 10 (`# the EHG`): "),
+        "{e}"
+    );
+    let e = error("robot = \"../rcmm.toml\"\nd\r\0uration = 20.0\n", &[]);
+    assert!(e.starts_with("fuzz.toml: line 2, column 2 (`d`): "), "{e}");
+}
+
+#[test]
+fn control_characters_of_the_quoted_line_are_escaped() {
+    let e = error("actti\u{15}\u{15} = 1\n", &[]);
+    assert!(e.contains("(`actti\\u{15}\\u{15} = 1`)"), "{e}");
+}
+
+#[test]
+fn a_kind_with_a_line_break_is_escaped() {
+    let text = PD.replace("kind = \"pd\"", "kind = \"p\\nd\"");
+    let e = error(&text, &[]);
+    assert!(e.contains("unknown controller kind 'p\\nd'"), "{e}");
+}
+
+#[test]
+fn overrides_with_control_characters_are_escaped() {
+    // no '=': the override is shown as given
+    let e = error(PD, &["environment.tissue\r\0"]);
+    assert_eq!(e, "--set environment.tissue\\r\\0: expected key=value");
+    // a value with a line break in a string: refused by the schema
+    let e = error(PD, &["controller.mode=\"track\ning\""]);
+    assert!(e.contains("track\\ning"), "{e}");
+    // a key with a line break names a key the schema does not have
+    let e = error(PD, &["metrics.a\nb=1"]);
+    assert!(e.starts_with("fuzz.toml (after --set overrides): "), "{e}");
+}
+
+#[test]
+fn deeply_nested_values_are_refused_with_one_line() {
+    // far deeper than any scenario: the TOML reader stops at its recursion
+    // limit instead of overflowing the stack of this (2 MiB) test thread
+    let depth = 200_000;
+    let nested = format!("{}1{}", "[".repeat(depth), "]".repeat(depth));
+    let e = error(&format!("{PD}\n[extra]\nx = {nested}\n"), &[]);
+    assert!(e.contains("fuzz.toml: line "), "{e}");
+    // the same value given with --set is taken as a string, which the
+    // schema refuses
+    error(PD, &[&format!("duration={nested}")]);
+}
+
+#[test]
+fn an_override_key_of_many_parts_is_refused() {
+    // each part of a dotted key is one table level, written back as TOML
+    // and read again: 100 000 parts (a 200 kB argument, more than a command
+    // line takes) end in the reader's recursion limit, on one line
+    let key = vec!["a"; 100_000].join(".");
+    let e = error(PD, &[&format!("{key}=1")]);
+    assert!(e.starts_with("fuzz.toml (after --set overrides): "), "{e}");
+}
