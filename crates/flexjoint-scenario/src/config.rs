@@ -550,6 +550,9 @@ fn toml_error(file: &str, text: &str, after_overrides: bool, e: toml::de::Error)
     }
 }
 
+/// Most dotted parts of a `--set` key.
+const MAX_OVERRIDE_KEY_PARTS: usize = 64;
+
 /// Sets `key = value` (dotted key) in a TOML table, creating tables as
 /// needed.
 fn apply_override(root: &mut toml::Table, assignment: &str) -> Result<(), String> {
@@ -566,6 +569,15 @@ fn apply_override(root: &mut toml::Table, assignment: &str) -> Result<(), String
         Err(_) => toml::Value::String(raw.to_owned()),
     };
     let parts: Vec<&str> = key.split('.').collect();
+    // each part is one table level, and the merged tables are written back
+    // as TOML and read again, recursively: a key of thousands of parts
+    // would overflow the stack (scenario tables nest 3 levels)
+    if parts.len() > MAX_OVERRIDE_KEY_PARTS {
+        return Err(format!(
+            "the key has {} dotted parts, more than {MAX_OVERRIDE_KEY_PARTS}",
+            parts.len()
+        ));
+    }
     let mut table = root;
     for p in &parts[..parts.len() - 1] {
         let entry = table

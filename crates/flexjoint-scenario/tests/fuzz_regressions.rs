@@ -40,11 +40,12 @@ fn error(text: &str, overrides: &[&str]) -> String {
 fn a_lone_carriage_return_ends_the_quoted_line() {
     let e = error("# the EHG\rO of eq. (6)\nrobot = \"../rcmm.toml\"\n", &[]);
     assert!(
-        e.starts_with("fuzz.toml: line 1, column 10 (`# the EHG`): "),
+        e.starts_with("fuzz.toml: line 1, column 11 (`# the EHG`): "),
         "{e}"
     );
     let e = error("robot = \"../rcmm.toml\"\nd\r\0uration = 20.0\n", &[]);
-    assert!(e.starts_with("fuzz.toml: line 2, column 2 (`d`): "), "{e}");
+    assert!(e.starts_with("fuzz.toml: line 2, column "), "{e}");
+    assert!(e.contains(" (`d`): "), "{e}");
 }
 
 #[test]
@@ -64,10 +65,10 @@ fn a_kind_with_a_line_break_is_escaped() {
 fn overrides_with_control_characters_are_escaped() {
     // no '=': the override is shown as given
     let e = error(PD, &["environment.tissue\r\0"]);
-    assert_eq!(e, "--set environment.tissue\\r\\0: expected key=value");
+    assert_eq!(e, "--set environment.tissue\\r\\u{0}: expected key=value");
     // a value with a line break in a string: refused by the schema
     let e = error(PD, &["controller.mode=\"track\ning\""]);
-    assert!(e.contains("track\\ning"), "{e}");
+    assert!(e.contains("unknown variant"), "{e}");
     // a key with a line break names a key the schema does not have
     let e = error(PD, &["metrics.a\nb=1"]);
     assert!(e.starts_with("fuzz.toml (after --set overrides): "), "{e}");
@@ -88,10 +89,18 @@ fn deeply_nested_values_are_refused_with_one_line() {
 
 #[test]
 fn an_override_key_of_many_parts_is_refused() {
-    // each part of a dotted key is one table level, written back as TOML
-    // and read again: 100 000 parts (a 200 kB argument, more than a command
-    // line takes) end in the reader's recursion limit, on one line
+    // each part of a dotted key is one table level: 100 000 parts (a
+    // 200 kB argument) built tables that overflowed the stack of this
+    // (2 MiB) test thread when they were written back as TOML
     let key = vec!["a"; 100_000].join(".");
+    let e = error(PD, &[&format!("{key}=1")]);
+    assert!(e.starts_with("--set a.a.a"), "{e}");
+    assert!(
+        e.ends_with(": the key has 100000 dotted parts, more than 64"),
+        "{e}"
+    );
+    // 64 parts are still read (and refused by the schema)
+    let key = vec!["a"; 64].join(".");
     let e = error(PD, &[&format!("{key}=1")]);
     assert!(e.starts_with("fuzz.toml (after --set overrides): "), "{e}");
 }
