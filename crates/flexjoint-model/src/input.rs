@@ -25,8 +25,10 @@ pub fn read_input_file(path: impl AsRef<Path>, what: &str) -> Result<String, Mod
 /// Reads a user input file as UTF-8 text, at most `max_bytes` bytes.
 ///
 /// Only regular files (or symbolic links to one) are read: the file type
-/// is checked with the path's metadata before the file is opened, so a
-/// named pipe without a writer is reported instead of blocking, and a
+/// is checked with the path's metadata before the file is opened, and
+/// again on what was opened (the open does not block, so a named pipe put
+/// at the path in between cannot hang it), so a named pipe without a
+/// writer is reported instead of blocking, and a
 /// device such as `/dev/zero` is reported instead of read without end. The
 /// size given by the metadata must not exceed `max_bytes`, and the read
 /// itself stops after `max_bytes + 1` bytes, so a file that grows while it
@@ -51,9 +53,10 @@ pub fn read_input_file_with_limit(
     let meta = std::fs::metadata(path).map_err(fail)?;
     check_regular(&meta, what).map_err(fail)?;
     check_size(meta.len(), what, max_bytes).map_err(fail)?;
-    let file = File::open(path).map_err(fail)?;
+    let file = open_nonblocking(path).map_err(fail)?;
     // the path may have been replaced between the two calls: check what
-    // was opened
+    // was opened (non-blocking, so that a named pipe put there meanwhile
+    // cannot block the open)
     let opened = file.metadata().map_err(fail)?;
     check_regular(&opened, what).map_err(fail)?;
     let capacity = usize::try_from(opened.len().min(max_bytes)).unwrap_or(0);
@@ -148,9 +151,48 @@ fn show_bytes(n: u64) -> String {
     }
 }
 
+/// Opens `path` for reading without blocking on a named pipe that has no
+/// writer (`O_NONBLOCK`; reads of regular files are unaffected by it).
+fn open_nonblocking(path: &Path) -> io::Result<File> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    options.open(path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn a_pipe_swapped_in_after_the_type_check_does_not_block_the_open() {
+        // the race, made deterministic: the open of read_input_file_with_limit
+        // meets a FIFO without a writer
+        let d = scratch("swapped-pipe");
+        let fifo = d.join("robot.toml");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo failed");
+        let (tx, rx) = std::sync::mpsc::channel();
+        let path = fifo.clone();
+        std::thread::spawn(move || {
+            let opened = open_nonblocking(&path).and_then(|f| f.metadata());
+            let _ = tx.send(opened.map(|m| m.file_type().is_fifo()));
+        });
+        use std::os::unix::fs::FileTypeExt;
+        let got = rx
+            .recv_timeout(std::time::Duration::from_secs(5))
+            .expect("the open blocked on a named pipe");
+        assert!(got.unwrap(), "opened something else");
+        // and the type check on what was opened refuses it
+        let f = open_nonblocking(&fifo).unwrap();
+        let e = check_regular(&f.metadata().unwrap(), "robot file").unwrap_err();
+        assert!(e.to_string().contains("named pipe"), "{e}");
+    }
 
     fn scratch(test: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!(
