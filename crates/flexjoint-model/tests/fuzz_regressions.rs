@@ -5,20 +5,10 @@
 use std::path::Path;
 
 use flexjoint_model::{describe_location, parse_urdf, Model, Robot, RobotFile};
+use flexjoint_testkit::one_line;
 
 fn robots() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots"))
-}
-
-/// The message of an error, checked to be one non-empty line.
-fn one_line(e: &impl std::fmt::Display) -> String {
-    let msg = e.to_string();
-    assert!(!msg.is_empty());
-    assert!(
-        !msg.contains(['\n', '\r', '\u{2028}', '\u{2029}']),
-        "several lines: {msg:?}"
-    );
-    msg
 }
 
 fn robot_error(text: &str) -> String {

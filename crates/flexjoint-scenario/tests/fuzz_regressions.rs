@@ -4,23 +4,13 @@
 
 use std::path::Path;
 
-use flexjoint_scenario::{build, Scenario, ScenarioError};
+use flexjoint_scenario::{build, Scenario};
+use flexjoint_testkit::one_line;
 
 const PD: &str = include_str!("../../../robots/rcmm/scenarios/pd.toml");
 
 fn scenarios() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/scenarios")
-}
-
-/// The message of an error, checked to be one non-empty line.
-fn one_line(e: &ScenarioError) -> String {
-    let msg = e.to_string();
-    assert!(!msg.is_empty());
-    assert!(
-        !msg.contains(['\n', '\r', '\u{2028}', '\u{2029}']),
-        "several lines: {msg:?}"
-    );
-    msg
 }
 
 /// The error of reading `text` (with `overrides`) and, when it reads, of

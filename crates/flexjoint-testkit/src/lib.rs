@@ -38,3 +38,18 @@ pub mod temp;
 
 pub use alloc::{allocations_during, CountingAllocator};
 pub use temp::TempDir;
+
+/// The message of an error, checked to be one non-empty line (no `\n`,
+/// `\r`, U+2028 or U+2029): the rule every error of flexjoint follows.
+///
+/// # Panics
+/// When the message is empty or spans several lines.
+pub fn one_line(e: &impl std::fmt::Display) -> String {
+    let msg = e.to_string();
+    assert!(!msg.is_empty(), "empty error message");
+    assert!(
+        !msg.contains(['\n', '\r', '\u{2028}', '\u{2029}']),
+        "several lines: {msg:?}"
+    );
+    msg
+}
