@@ -281,6 +281,12 @@ impl ExactTracking {
         &self.robot
     }
 
+    /// The controller's view of the robot, to update its model in place
+    /// (the online-identified controller commits estimates through it).
+    pub(crate) fn robot_mut(&mut self) -> &mut Robot {
+        &mut self.robot
+    }
+
     /// The gains.
     #[must_use]
     pub fn gains(&self) -> &ExactGains {

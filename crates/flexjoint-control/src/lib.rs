@@ -7,6 +7,7 @@
 //! | [`PdGravity`] | motor-side PD with gravity compensation, set-point and tracking | Tomei 1991 |
 //! | [`SingularPerturbation`] | composite control: rigid-model computed torque + fast deflection-rate damping, optional integral-manifold correction | Spong, Khorasani & Kokotovic 1987 |
 //! | [`ExactTracking`] | exact tracking by static feedback linearisation of the flexible model | Spong 1987 |
+//! | [`ExactOnline`] | indirect adaptive exact tracking: [`ExactTracking`] on a model identified online by recursive least squares ([`OnlineIdentification`]) | Spong 1987; Ljung & Söderström 1983 |
 //! | [`TorqueProfile`] | open-loop motor torque `τ(t)`, for excitation and observer experiments | |
 //!
 //! Every controller is built from the controller's view of the robot (a
@@ -31,8 +32,10 @@
 mod adaptive;
 mod derivatives;
 mod exact;
+mod exact_online;
 pub mod gains;
 mod linalg;
+mod online;
 mod open_loop;
 mod pd;
 mod singular_perturbation;
@@ -46,6 +49,8 @@ pub use derivatives::{
     TorqueCurve, CONTINUATION_FLOOR, CONTINUATION_SAFETY, DEFAULT_FD_STEP,
 };
 pub use exact::{ExactGains, ExactOptions, ExactTracking, FrictionCompensation};
+pub use exact_online::{ExactOnline, ExactOnlineOptions};
+pub use online::{OnlineIdentification, OnlineOptions};
 pub use open_loop::{ModelFeedforward, TorqueProfile};
 pub use pd::{PdGravity, PdMode};
 pub use singular_perturbation::{CompositeGains, CompositeOptions, SingularPerturbation};

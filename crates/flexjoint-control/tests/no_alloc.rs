@@ -10,8 +10,8 @@ use std::path::Path;
 
 use flexjoint_control::{
     AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, CompositeGains,
-    CompositeOptions, ExactGains, ExactOptions, ExactTracking, PdGravity, PdMode, Projection,
-    SingularPerturbation,
+    CompositeOptions, ExactGains, ExactOnline, ExactOnlineOptions, ExactOptions, ExactTracking,
+    PdGravity, PdMode, Projection, SingularPerturbation,
 };
 use flexjoint_core::{
     ControlInput, Controller, Estimate, Measurement, ReferenceSample, Trajectory,
@@ -116,6 +116,18 @@ fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
         let c = ExactTracking::new(robot, gains, ExactOptions::default()).unwrap();
         out.push((format!("exact (integral {integral})"), Box::new(c)));
     }
+    // commits from the first steps on, so the commit path is counted too
+    let online = ExactOnline::new(
+        robot,
+        ExactGains::with_integral_from_omega(&all(20.0)),
+        ExactOnlineOptions {
+            warmup: 0.0,
+            commit_period: 0.01,
+            ..ExactOnlineOptions::new(n)
+        },
+    )
+    .unwrap();
+    out.push(("exact_online".to_owned(), Box::new(online)));
     out
 }
 

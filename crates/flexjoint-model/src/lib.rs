@@ -60,6 +60,7 @@ mod regressor;
 mod rnea;
 mod robot;
 pub mod spatial;
+mod standard_map;
 mod urdf;
 mod xml;
 
@@ -78,5 +79,6 @@ pub use per_joint::PerJoint;
 pub use regressor::{regressor, regressor_products, GravityTerm};
 pub use rnea::{gravity, rnea};
 pub use robot::{describe_location, describe_toml_error, JointEntry, LinkEntry, Robot, RobotFile};
+pub use standard_map::StandardMap;
 pub use urdf::parse_urdf;
 pub use xml::MAX_XML_DEPTH;

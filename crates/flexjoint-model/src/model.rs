@@ -404,6 +404,60 @@ impl Model {
         Ok(m)
     }
 
+    /// The index of the first body whose 10 parameters in `pi` (same
+    /// layout as [`Model::inertial_parameters`]) are not physically valid
+    /// ([`check_inertia`]: positive mass, positive definite rotational
+    /// inertia about the centre of mass, triangle inequality), or `None`
+    /// when every body is valid. Does not allocate.
+    ///
+    /// # Panics
+    /// Never; a `pi` of the wrong length reports body 0.
+    #[must_use]
+    pub fn first_invalid_body(&self, pi: &nalgebra::DVector<f64>) -> Option<usize> {
+        if pi.len() != 10 * self.dof() {
+            return Some(0);
+        }
+        (0..self.dof()).find(|&i| {
+            let r = RigidInertia::from_parameters(pi.rows(10 * i, 10).as_slice());
+            check_inertia(r.mass, &r.inertia_com()).is_err()
+        })
+    }
+
+    /// Replaces the inertial parameters π in place (the allocation-free
+    /// counterpart of [`Model::with_inertial_parameters`], for estimators
+    /// that update a controller's model while it runs). Either every body
+    /// is valid and all are written, or nothing changes.
+    ///
+    /// # Errors
+    /// As [`Model::with_inertial_parameters`].
+    pub fn set_inertial_parameters(
+        &mut self,
+        pi: &nalgebra::DVector<f64>,
+    ) -> Result<(), ModelError> {
+        crate::error::check_len("inertial parameters", 10 * self.dof(), pi.len())?;
+        if let Some(i) = self.first_invalid_body(pi) {
+            let b = &self.bodies[i];
+            let r = RigidInertia::from_parameters(pi.rows(10 * i, 10).as_slice());
+            if let Err(e) = check_inertia(r.mass, &r.inertia_com()) {
+                return Err(ModelError::invalid(
+                    "<model>",
+                    format!("link '{}'", b.link),
+                    e,
+                ));
+            }
+        }
+        for (i, (b, c)) in self
+            .bodies
+            .iter_mut()
+            .zip(self.cache.iter_mut())
+            .enumerate()
+        {
+            b.inertia = RigidInertia::from_parameters(pi.rows(10 * i, 10).as_slice());
+            *c = BodyCache::of(b);
+        }
+        Ok(())
+    }
+
     /// Precomputed kinematic constants of the bodies.
     pub(crate) fn cache(&self) -> &[BodyCache] {
         &self.cache

@@ -85,8 +85,8 @@ mod observers;
 mod plants;
 
 pub use controllers::{
-    AdaptiveConfig, CompositeConfig, ExactConfig, GammaConfig, OpenLoopConfig, PdConfig,
-    ProjectionConfig,
+    AdaptiveConfig, CompositeConfig, ExactConfig, ExactOnlineConfig, GammaConfig, OpenLoopConfig,
+    PdConfig, ProjectionConfig,
 };
 pub use observers::{
     model_based, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,

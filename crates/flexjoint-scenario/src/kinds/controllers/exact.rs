@@ -51,9 +51,15 @@ pub struct ExactConfig {
     pub fd_step: f64,
 }
 
-impl ControllerKind for ExactConfig {
-    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
-        let gains = match (&self.omega, &self.k0, &self.k1, &self.k2, &self.k3) {
+impl ExactConfig {
+    /// The gains: from `omega` (with `integral`) or explicit `k0` … `k3`
+    /// (and `ki`); `kind` names the table's kind in the message.
+    pub(super) fn gains(
+        &self,
+        ctx: &BuildContext<'_>,
+        kind: &str,
+    ) -> Result<ExactGains, ScenarioError> {
+        Ok(match (&self.omega, &self.k0, &self.k1, &self.k2, &self.k3) {
             (Some(w), None, None, None, None) => {
                 let w = ctx.per_joint_unchecked(w, "omega")?;
                 if self.integral {
@@ -77,18 +83,29 @@ impl ControllerKind for ExactConfig {
                 return Err(ScenarioError::invalid(
                     ctx.source,
                     ctx.table,
-                    "give either omega or all of k0, k1, k2, k3 for kind = \"exact\"",
+                    format!("give either omega or all of k0, k1, k2, k3 for kind = \"{kind}\""),
                 ));
             }
-        };
-        let options = ExactOptions {
+        })
+    }
+
+    /// The options of [`ExactTracking`].
+    pub(super) fn options(&self) -> ExactOptions {
+        ExactOptions {
             friction: self.friction,
             fd_step: self.fd_step,
             sigma_correction: self.sigma_correction,
             hold_compensation: self.hold_compensation,
-        };
+        }
+    }
+}
+
+impl ControllerKind for ExactConfig {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+        let gains = self.gains(ctx, "exact")?;
         Ok(Box::new(
-            ExactTracking::new(ctx.model_robot, gains, options).map_err(ctx.component_error())?,
+            ExactTracking::new(ctx.model_robot, gains, self.options())
+                .map_err(ctx.component_error())?,
         ))
     }
 }

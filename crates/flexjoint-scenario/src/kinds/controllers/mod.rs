@@ -10,6 +10,7 @@ builtin_kinds! { register_controller;
     adaptive { AdaptiveConfig => "adaptive" },
     composite { CompositeConfig => "singular_perturbation" },
     exact { ExactConfig => "exact" },
+    exact_online { ExactOnlineConfig => "exact_online" },
 }
 
 fn yes() -> bool {

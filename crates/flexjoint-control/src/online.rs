@@ -1,0 +1,550 @@
+//! Online identification of the link-side model while a controller runs:
+//! the identification regressor of paper eq. (3)/(4), evaluated on causally
+//! filtered encoder signals, and least squares with forgetting toward the
+//! prior (a covariance bounded by the prior's).
+
+use flexjoint_core::{Error, Measurement};
+use flexjoint_model::linalg::{cholesky_in_place, cholesky_substitute};
+use flexjoint_model::{base_regressor, BaseParameters, Data, Model, Robot};
+use nalgebra::{DMatrix, DVector};
+
+/// Settings of [`OnlineIdentification`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnlineOptions {
+    /// Corner frequency `f_f` of the critically damped second-order filter
+    /// `H(s) = ω_f² / (s + ω_f)²`, `ω_f = 2π f_f`, applied alike to the
+    /// link encoder and to the measured spring torque, Hz.
+    pub filter_hz: f64,
+    /// Forgetting factor `λ` per control period, `0 < λ ≤ 1`
+    /// (`1/(1 − λ)` samples of memory).
+    pub forgetting: f64,
+    /// Prior standard deviation of every parameter as a fraction of its
+    /// prior value (with [`OnlineOptions::floor`]).
+    pub prior_relative: f64,
+    /// Smallest prior standard deviation, as a fraction of the largest
+    /// prior parameter of its kind (inertial, or friction of the joint).
+    pub floor: f64,
+    /// Standard deviation of the measured spring torque per joint, N·m (N):
+    /// the rows of joint `i` are weighted by `1/σ_i²`.
+    pub torque_std: DVector<f64>,
+}
+
+impl OnlineOptions {
+    /// Defaults for `dof` joints: a 5 Hz filter, 20 s of memory at 1 kHz
+    /// (`λ = 1 − 5·10⁻⁵`), a 30 % prior, floor 1 % and 0.01 N·m per
+    /// joint.
+    #[must_use]
+    pub fn new(dof: usize) -> Self {
+        Self {
+            filter_hz: 5.0,
+            forgetting: 1.0 - 5e-5,
+            prior_relative: 0.3,
+            floor: 0.01,
+            torque_std: DVector::from_element(dof, 0.01),
+        }
+    }
+
+    /// Checks ranges and lengths.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the setting.
+    pub fn validate(&self, dof: usize) -> Result<(), Error> {
+        Error::check_positive("controller.filter_hz", self.filter_hz)?;
+        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "controller.forgetting".to_owned(),
+                value: self.forgetting,
+                reason: "must lie in (0, 1]".to_owned(),
+            });
+        }
+        Error::check_positive("controller.prior_relative", self.prior_relative)?;
+        Error::check_positive("controller.floor", self.floor)?;
+        Error::check_len("controller.torque_std", dof, self.torque_std.len())?;
+        for s in &self.torque_std {
+            Error::check_positive("controller.torque_std", *s)?;
+        }
+        Ok(())
+    }
+}
+
+/// One critically damped second-order filter per joint,
+/// `H(s) = ω² / (s + ω)²`, discretised exactly for an input held over the
+/// sample period `T` (zero-order hold). State `x = (y, ẏ)`:
+///
+/// ```text
+/// x_{k+1} = Φ x_k + Γ u_k,   Φ = e^{−ωT} [[1 + ωT, T], [−ω² T, 1 − ωT]],
+///                            Γ = (1 − e^{−ωT}(1 + ωT), ω² T e^{−ωT})
+/// ÿ_k = ω² ((u_{k−1} + u_k)/2 − y_k) − 2 ω ẏ_k
+/// ```
+///
+/// so `y, ẏ, ÿ` are `H` applied to `u, u̇, ü` without differentiating the
+/// input. The held input makes the exact `ÿ(t)` a sawtooth of amplitude
+/// about `ω² u̇ T` that jumps at every sample from its end value (input
+/// `u_{k−1}`) to its start value (input `u_k`); `ÿ_k` is the mean of the
+/// two, the sawtooth's centre.
+#[derive(Debug, Clone)]
+struct SecondOrderFilter {
+    omega: f64,
+    period: f64,
+    phi: [f64; 4],
+    gamma: [f64; 2],
+    y: DVector<f64>,
+    yd: DVector<f64>,
+}
+
+impl SecondOrderFilter {
+    fn new(dof: usize, omega: f64) -> Self {
+        Self {
+            omega,
+            period: f64::NAN,
+            phi: [0.0; 4],
+            gamma: [0.0; 2],
+            y: DVector::zeros(dof),
+            yd: DVector::zeros(dof),
+        }
+    }
+
+    fn discretise(&mut self, t: f64) {
+        if t == self.period {
+            return;
+        }
+        let w = self.omega;
+        let e = (-w * t).exp();
+        self.phi = [e * (1.0 + w * t), e * t, -e * w * w * t, e * (1.0 - w * t)];
+        self.gamma = [1.0 - e * (1.0 + w * t), w * w * t * e];
+        self.period = t;
+    }
+
+    /// Starts at rest at `u`.
+    fn reset_to(&mut self, u: &DVector<f64>) {
+        self.y.copy_from(u);
+        self.yd.fill(0.0);
+    }
+
+    /// `ÿ` of joint `i` at the end of the hold of input `u_i`.
+    fn acceleration(&self, i: usize, u: f64) -> f64 {
+        self.omega * self.omega * (u - self.y[i]) - 2.0 * self.omega * self.yd[i]
+    }
+
+    /// Advances every joint by one period with the input `u_i(k)`.
+    fn advance(&mut self, i: usize, u: f64) {
+        let (y, yd) = (self.y[i], self.yd[i]);
+        self.y[i] = self.phi[0] * y + self.phi[1] * yd + self.gamma[0] * u;
+        self.yd[i] = self.phi[2] * y + self.phi[3] * yd + self.gamma[1] * u;
+    }
+}
+
+/// Online identification of the link-side model (Ljung & Söderström 1983,
+/// recursive least squares; the regression of `flexjoint-ident`, paper
+/// eqs. 3–4, made causal):
+///
+/// ```text
+/// τ_s = K (θ_m/N − q_m)                                      measured spring torque
+/// H[τ_s] ≈ Φ(q_f, q̇_f, q̈_f) x,    q_f, q̇_f, q̈_f = H[q_m, q̇_m, q̈_m]
+/// Φ_i = [ Y_B,i(q_f, q̇_f, q̈_f) | H[s(v_i)]  H[e^{−f4 |v_i|} s(v_i)]  H[v_i] ]   (joint i's friction columns)
+/// x = (β, f_11, f_12, f_13, …, f_n1, f_n2, f_n3)
+/// ```
+///
+/// with `β` the base parameters of the model (inertia and gravity, Gautier
+/// & Khalil 1990), `f_i1, f_i2, f_i3` the Coulomb, stiction and viscous
+/// coefficients of eq. (2), the Stribeck exponent `f4` and the smoothing
+/// velocity of `s(v) = tanh(v/v_s)` fixed at the prior's, and `H` the
+/// filter of [`OnlineOptions::filter_hz`]; `v_i = (q_m,i(k) − q_m,i(k−1))/T`
+/// is the backward difference of the link encoder. The friction columns
+/// are computed at the full rate and filtered themselves (the parallel
+/// filter of Gautier 1997): the measured torque's Coulomb step at a
+/// velocity reversal is smoothed by `H`, and so is the column that explains
+/// it, whereas `s(q̇_f)` would switch sharply. The same filter on both sides
+/// makes the regression consistent up to the error of evaluating the
+/// nonlinear regressor at filtered signals, which is second order in the
+/// ratio of the motion's frequencies to `f_f` (a pure delay would commute
+/// exactly). No acceleration or velocity is measured.
+///
+/// Parameters are scaled, `x = D x̄`, `D = diag(max(|x₀,j|, floor_j))`, so
+/// the prior is `x̄ ~ N(x̄₀, ρ² I)` (`ρ` = [`OnlineOptions::prior_relative`]).
+/// The estimate is regularised least squares with exponential forgetting
+/// toward the prior (stabilised forgetting, Kulhavý & Zarrop 1993), in
+/// information form: per sample, with `R₀ = I/ρ²`,
+///
+/// ```text
+/// R ← λ R + (1 − λ) R₀ + Σ_i w_i φ̄_i φ̄_iᵀ,   b ← λ b + (1 − λ) R₀ x̄₀ + Σ_i w_i φ̄_i H[τ_s]_i,   R x̄ = b
+/// ```
+///
+/// (`φ̄_iᵀ = Φ_i D`, weight `w_i = 1/σ_i²` per joint row). Starting from
+/// `R = R₀`, `R ≥ R₀` for ever: the covariance `R⁻¹` never exceeds the
+/// prior's, so directions the trajectory does not excite stay at the prior
+/// instead of winding up, while excited directions forget with the memory
+/// `1/(1 − λ)` samples. The information matrix of all rows without
+/// forgetting is kept for the excitation report
+/// ([`OnlineIdentification::excitation`]).
+///
+/// Cost per sample: one regressor recursion, `n` rank-one updates and one
+/// Cholesky solve of a `p × p` matrix (`p = len(β) + 3n`); no allocation.
+#[derive(Debug, Clone)]
+pub struct OnlineIdentification {
+    model: Model,
+    data: Data,
+    base: BaseParameters,
+    joints: Vec<flexjoint_core::JointParams>,
+    options: OnlineOptions,
+    scale: DVector<f64>,
+    prior: DVector<f64>,
+    xbar: DVector<f64>,
+    r: DMatrix<f64>,
+    b: DVector<f64>,
+    chol: DMatrix<f64>,
+    info: DMatrix<f64>,
+    phi: DVector<f64>,
+    tau_s: DVector<f64>,
+    q_filter: SecondOrderFilter,
+    tau_filter: SecondOrderFilter,
+    column_filter: SecondOrderFilter,
+    columns: DVector<f64>,
+    q_prev: DVector<f64>,
+    qf: DVector<f64>,
+    qdf: DVector<f64>,
+    qddf: DVector<f64>,
+    x: DVector<f64>,
+    samples: u64,
+    started: bool,
+}
+
+impl OnlineIdentification {
+    /// The estimator for the controller's view `prior` of the robot: its
+    /// base parameters and friction are the prior mean `x₀`; its gravity,
+    /// stiffness, gear ratios, Stribeck exponents and smoothing velocities
+    /// are taken as known.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for invalid options or a rigid joint
+    /// (no spring torque to measure); [`Error::Invalid`] when the base
+    /// parameters cannot be computed.
+    pub fn new(prior: &Robot, options: OnlineOptions) -> Result<Self, Error> {
+        let model = prior.model.clone();
+        let n = model.dof();
+        options.validate(n)?;
+        for (j, name) in prior.joints.iter().zip(model.joint_names()) {
+            if !j.is_elastic() {
+                return Err(Error::InvalidParameter {
+                    name: format!("joint {name}: stiffness"),
+                    value: f64::INFINITY,
+                    reason: "online identification measures the spring torque K (θ/N − q); \
+                             a rigid joint has none"
+                        .to_owned(),
+                });
+            }
+        }
+        let base = BaseParameters::compute(&model)
+            .map_err(|e| Error::Invalid(format!("base parameters: {e}")))?;
+        let nb = base.len();
+        let len = nb + 3 * n;
+        let beta = base
+            .from_standard(&model.inertial_parameters())
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        let mut prior_x = DVector::zeros(len);
+        prior_x.rows_mut(0, nb).copy_from(&beta);
+        for (i, j) in prior.joints.iter().enumerate() {
+            prior_x[nb + 3 * i] = j.friction.coulomb;
+            prior_x[nb + 3 * i + 1] = j.friction.stiction;
+            prior_x[nb + 3 * i + 2] = j.friction.viscous;
+        }
+        let beta_max = beta.amax();
+        let mut scale = DVector::zeros(len);
+        for j in 0..nb {
+            scale[j] = beta[j].abs().max(options.floor * beta_max);
+        }
+        for i in 0..n {
+            let fmax = (0..3)
+                .map(|k| prior_x[nb + 3 * i + k].abs())
+                .fold(0.0, f64::max);
+            for k in 0..3 {
+                let c = nb + 3 * i + k;
+                // a joint without friction in the prior still gets a prior
+                // spread: 1 % of its torque noise level
+                scale[c] = prior_x[c]
+                    .abs()
+                    .max(options.floor * fmax)
+                    .max(0.01 * options.torque_std[i]);
+            }
+        }
+        let prior_bar = prior_x.component_div(&scale);
+        let rho2 = options.prior_relative * options.prior_relative;
+        let omega = 2.0 * std::f64::consts::PI * options.filter_hz;
+        let mut data = Data::new(&model);
+        // size the regressor buffers now, not in the first update
+        let z = DVector::zeros(n);
+        base_regressor(&model, &mut data, &base, &z, &z, &z, &z)
+            .map_err(|e| Error::Invalid(format!("online identification: {e}")))?;
+        Ok(Self {
+            model,
+            data,
+            base,
+            joints: prior.joints.clone(),
+            options,
+            scale,
+            xbar: prior_bar.clone(),
+            b: &prior_bar / rho2,
+            prior: prior_bar,
+            r: DMatrix::identity(len, len) / rho2,
+            chol: DMatrix::zeros(len, len),
+            info: DMatrix::zeros(len, len),
+            phi: DVector::zeros(len),
+            tau_s: DVector::zeros(n),
+            q_filter: SecondOrderFilter::new(n, omega),
+            tau_filter: SecondOrderFilter::new(n, omega),
+            column_filter: SecondOrderFilter::new(3 * n, omega),
+            columns: DVector::zeros(3 * n),
+            q_prev: DVector::zeros(n),
+            qf: DVector::zeros(n),
+            qdf: DVector::zeros(n),
+            qddf: DVector::zeros(n),
+            x: prior_x,
+            samples: 0,
+            started: false,
+        })
+    }
+
+    /// Back to the prior, filters restarted at the next sample.
+    pub fn reset(&mut self) {
+        self.xbar.copy_from(&self.prior);
+        self.x.copy_from(&self.prior.component_mul(&self.scale));
+        let rho2 = self.options.prior_relative * self.options.prior_relative;
+        self.r.fill(0.0);
+        self.r.fill_diagonal(1.0 / rho2);
+        self.b.copy_from(&self.prior);
+        self.b /= rho2;
+        self.info.fill(0.0);
+        self.samples = 0;
+        self.started = false;
+    }
+
+    /// Number of base parameters `len(β)`; the estimate's first entries.
+    #[must_use]
+    pub fn base_len(&self) -> usize {
+        self.base.len()
+    }
+
+    /// The base-parameter structure of the estimate.
+    #[must_use]
+    pub fn base(&self) -> &BaseParameters {
+        &self.base
+    }
+
+    /// The current estimate `x = (β, f_11, f_12, f_13, …)` in SI units.
+    #[must_use]
+    pub fn estimate(&self) -> &DVector<f64> {
+        &self.x
+    }
+
+    /// The prior `x₀` in SI units.
+    #[must_use]
+    pub fn prior(&self) -> DVector<f64> {
+        self.prior.component_mul(&self.scale)
+    }
+
+    /// Names of the estimate's entries: the base parameters', then
+    /// `<joint>.coulomb`, `<joint>.stiction`, `<joint>.viscous`.
+    #[must_use]
+    pub fn names(&self) -> Vec<String> {
+        let mut v = self.base.names().to_vec();
+        for j in self.model.joint_names() {
+            for k in ["coulomb", "stiction", "viscous"] {
+                v.push(format!("{j}.{k}"));
+            }
+        }
+        v
+    }
+
+    /// The estimate's coordinates of a robot with the same structure: its
+    /// base parameters and friction coefficients (to compare an estimate
+    /// with the truth).
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] for a robot of another size.
+    pub fn coordinates_of(&self, robot: &Robot) -> Result<DVector<f64>, Error> {
+        let nb = self.base.len();
+        let n = self.model.dof();
+        Error::check_len("robot joints", n, robot.joints.len())?;
+        let beta = self
+            .base
+            .from_standard(&robot.model.inertial_parameters())
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        let mut x = DVector::zeros(nb + 3 * n);
+        x.rows_mut(0, nb).copy_from(&beta);
+        for (i, j) in robot.joints.iter().enumerate() {
+            x[nb + 3 * i] = j.friction.coulomb;
+            x[nb + 3 * i + 1] = j.friction.stiction;
+            x[nb + 3 * i + 2] = j.friction.viscous;
+        }
+        Ok(x)
+    }
+
+    /// Samples processed.
+    #[must_use]
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The scaled information matrix `R̄ = Σ Φ̄ᵀ W Φ̄` of every row so far
+    /// (no forgetting), in the coordinates `x̄ = D⁻¹ x`.
+    #[must_use]
+    pub fn information(&self) -> &DMatrix<f64> {
+        &self.info
+    }
+
+    /// The scaling `D` of `x = D x̄`.
+    #[must_use]
+    pub fn scale(&self) -> &DVector<f64> {
+        &self.scale
+    }
+
+    /// Excitation so far: the eigenvalues of the scaled information matrix
+    /// `R̄`, and the numerical rank (eigenvalues above `10⁻⁸ λ_max`, the
+    /// directions the trajectory has excited). Allocates; for reports, not
+    /// for the control step.
+    #[must_use]
+    pub fn excitation(&self) -> (DVector<f64>, usize) {
+        let e = self.info.clone().symmetric_eigen().eigenvalues;
+        let max = e.amax();
+        let rank = e.iter().filter(|&&v| v > 1e-8 * max).count();
+        (e, rank)
+    }
+
+    /// The relative parameter error along the excited subspace,
+    /// `√(x̃ᵀ R x̃ / xᵀ R x)` with `x̃ = x̂ − x` and `R` the information
+    /// matrix `information` (scaled coordinates): the RMS torque error the
+    /// parameter error would cause over the rows `R` was accumulated on,
+    /// relative to the RMS torque. `x_true` in SI units.
+    #[must_use]
+    pub fn excited_error(
+        &self,
+        estimate: &DVector<f64>,
+        x_true: &DVector<f64>,
+        information: &DMatrix<f64>,
+    ) -> f64 {
+        let d = (estimate - x_true).component_div(&self.scale);
+        let t = x_true.component_div(&self.scale);
+        let num = d.dot(&(information * &d));
+        let den = t.dot(&(information * &t));
+        if den > 0.0 {
+            (num.max(0.0) / den).sqrt()
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Processes the encoder sample `y` taken after a period `dt`, with
+    /// `velocity` the link velocity at which the friction columns are
+    /// evaluated (the reference's `q̇_d` for a tracking controller that
+    /// feeds `F(q̇_d)` forward, or `None` for the backward difference of the
+    /// link encoder): filters, regressor rows, update and solve. The first
+    /// sample only starts the filters.
+    ///
+    /// The encoder noise enters the measured torque `K (θ_m/N − q_m)`, so a
+    /// friction column computed from the same encoder (`None`) correlates
+    /// with the torque's noise near zero velocity, where `s(v)` follows the
+    /// noise's sign: the estimate of the Coulomb and stiction terms is
+    /// biased (errors in variables). The reference velocity carries no
+    /// noise and differs from the true velocity by the tracking error only.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a measurement of the wrong size,
+    /// [`Error::Invalid`] from the regressor.
+    pub fn update(
+        &mut self,
+        y: &Measurement,
+        velocity: Option<&DVector<f64>>,
+        dt: f64,
+    ) -> Result<(), Error> {
+        let n = self.model.dof();
+        Error::check_len("link encoders", n, y.q.len())?;
+        Error::check_len("motor encoders", n, y.theta.len())?;
+        for (i, j) in self.joints.iter().enumerate() {
+            self.tau_s[i] = j.spring(y.q[i], y.theta[i]);
+        }
+        if !self.started {
+            self.q_filter.reset_to(&y.q);
+            self.tau_filter.reset_to(&self.tau_s);
+            self.columns.fill(0.0);
+            self.column_filter.reset_to(&self.columns);
+            self.q_prev.copy_from(&y.q);
+            self.started = true;
+            return Ok(());
+        }
+        self.q_filter.discretise(dt);
+        self.tau_filter.discretise(dt);
+        self.column_filter.discretise(dt);
+        for (i, j) in self.joints.iter().enumerate() {
+            // friction columns filtered like the torque (parallel filter):
+            // consistent through reversals
+            let v = velocity.map_or((y.q[i] - self.q_prev[i]) / dt, |v| v[i]);
+            let f = &j.friction;
+            let s = f.smooth_sign(v);
+            self.columns[3 * i] = s;
+            self.columns[3 * i + 1] = (-f.stribeck * v.abs()).exp() * s;
+            self.columns[3 * i + 2] = v;
+        }
+        for i in 0..n {
+            self.qf[i] = self.q_filter.y[i];
+            self.qdf[i] = self.q_filter.yd[i];
+            // the held input makes ÿ a sawtooth (amplitude ~ ω² q̇ T) that
+            // jumps at t_k from its end value (input u_{k−1}) to its start
+            // value (input u_k): their mean is the smooth acceleration
+            self.qddf[i] = self
+                .q_filter
+                .acceleration(i, 0.5 * (self.q_prev[i] + y.q[i]));
+        }
+        let nb = self.base.len();
+        let yb = base_regressor(
+            &self.model,
+            &mut self.data,
+            &self.base,
+            &self.qf,
+            &self.qdf,
+            &self.qdf,
+            &self.qddf,
+        )
+        .map_err(|e| Error::Invalid(format!("online identification: {e}")))?;
+        let len = self.xbar.len();
+        let lambda = self.options.forgetting;
+        let r0 = (1.0 - lambda) / (self.options.prior_relative * self.options.prior_relative);
+        self.r *= lambda;
+        self.b *= lambda;
+        for j in 0..len {
+            self.r[(j, j)] += r0;
+            self.b[j] += r0 * self.prior[j];
+        }
+        for i in 0..n {
+            self.phi.fill(0.0);
+            for c in 0..nb {
+                self.phi[c] = yb[(i, c)] * self.scale[c];
+            }
+            let c = nb + 3 * i;
+            for k in 0..3 {
+                self.phi[c + k] = self.column_filter.y[3 * i + k] * self.scale[c + k];
+            }
+            let w = 1.0 / (self.options.torque_std[i] * self.options.torque_std[i]);
+            self.r.ger(w, &self.phi, &self.phi, 1.0);
+            self.b.axpy(w * self.tau_filter.y[i], &self.phi, 1.0);
+            self.info.ger(w, &self.phi, &self.phi, 1.0);
+        }
+        self.chol.copy_from(&self.r);
+        if cholesky_in_place(&mut self.chol) {
+            self.xbar.copy_from(&self.b);
+            cholesky_substitute(&self.chol, self.xbar.as_mut_slice());
+        }
+        for j in 0..len {
+            self.x[j] = self.xbar[j] * self.scale[j];
+        }
+        for i in 0..n {
+            self.q_filter.advance(i, y.q[i]);
+            self.tau_filter.advance(i, self.tau_s[i]);
+        }
+        for k in 0..3 * n {
+            self.column_filter.advance(k, self.columns[k]);
+        }
+        self.q_prev.copy_from(&y.q);
+        self.samples += 1;
+        Ok(())
+    }
+}
