@@ -37,8 +37,8 @@ use flexjoint::model::Robot;
 use flexjoint::nalgebra::DVector;
 use flexjoint::observers::{FiniteDifference, StateObserver};
 use flexjoint::scenario::{
-    build, model_observer, run_recorded, Built, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
-    LuenbergerConfig, PerJoint, ResolvedObserver, Scenario,
+    build, model_observer, run_recorded, Built, EhgoConfig, EhgoLinkConfig, EkfConfig,
+    EstimateOffset, HgoConfig, LuenbergerConfig, PerJoint, ResolvedObserver, Scenario,
 };
 use flexjoint::sim::Sample;
 
@@ -282,12 +282,27 @@ fn configs() -> Vec<(&'static str, ResolvedObserver, bool)> {
         disturbance: true,
         initial_error: EstimateOffset::default(),
     };
+    let ehgo_link = |epsilon, alpha: [f64; 3]| EhgoLinkConfig {
+        epsilon: PerJoint::All(epsilon),
+        alpha: alpha.to_vec(),
+        ..EhgoLinkConfig::default()
+    };
     let paper = "EHGO, paper gains (ε = 0.06, α = (3, 2), β = (6, 11, 6))";
     vec![
         (paper, ResolvedObserver::observer("ehgo", ehgo(0.06)), true),
         (
             "EHGO, ε = 0.02",
             ResolvedObserver::observer("ehgo", ehgo(0.02)),
+            true,
+        ),
+        (
+            "EHGO-link, ε = 0.06, α = (6, 11, 6), β = (6, 11, 6)",
+            ResolvedObserver::observer("ehgo_link", ehgo_link(0.06, [6.0, 11.0, 6.0])),
+            true,
+        ),
+        (
+            "EHGO-link, tuned (ε = 0.015, α = (3, 3, 1), β = (6, 11, 6))",
+            ResolvedObserver::observer("ehgo_link", EhgoLinkConfig::default()),
             true,
         ),
         (

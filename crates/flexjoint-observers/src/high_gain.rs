@@ -401,7 +401,7 @@ pub(crate) fn force_and_slope(f: &flexjoint_core::Stribeck, v: f64) -> (f64, f64
 /// `sup_{s ≥ 0} ‖exp(A₀ s)‖₂` of the companion matrix of the monic
 /// polynomial with coefficients `c` (sampled until the norm has decayed
 /// below 10⁻³).
-fn sup_exp_norm(c: &[f64]) -> f64 {
+pub(crate) fn sup_exp_norm(c: &[f64]) -> f64 {
     let k = c.len();
     if k == 0 {
         return 1.0;
@@ -570,65 +570,79 @@ impl HighGain {
         epsilon: &[f64],
         ctx: &DesignContext<'_>,
     ) -> Vec<Finding> {
-        let t = ctx.period;
-        let roots_str = |c: &[f64], scale: f64| -> String {
-            let r: Vec<Complex<f64>> = polynomial_roots(c).iter().map(|z| z * scale).collect();
-            eig_str(&r)
-        };
-        let e_min = epsilon.iter().copied().fold(f64::INFINITY, f64::min);
-        let rho_link = epsilon
-            .iter()
-            .map(|e| chain_spectral_radius(alpha, *e, t))
-            .fold(0.0, f64::max);
-        let rho_motor = epsilon
-            .iter()
-            .map(|e| chain_spectral_radius(beta, *e, t))
-            .fold(0.0, f64::max);
-        let smallest = |c: &[f64]| -> f64 {
-            // the chain is stable for ε above a threshold: bisect in log ε
-            let (mut lo, mut hi) = (1e-9_f64, 10.0_f64);
-            if chain_spectral_radius(c, hi, t) >= 1.0 {
-                return f64::INFINITY;
-            }
-            for _ in 0..80 {
-                let mid = (lo * hi).sqrt();
-                if chain_spectral_radius(c, mid, t) < 1.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            hi
-        };
-        let eps_min = smallest(alpha).max(smallest(beta));
-        let msg = format!(
-            "kind = {kind}: s² + α1 s + α2 with α = {} and the motor polynomial with β = {} \
-             are Hurwitz; ε = {} s puts the link poles at {} 1/s and the motor poles at {} \
-             1/s (smallest ε); the correction chains sampled at {} Hz have spectral radii {} \
-             (link) and {} (motor), stable for ε > {} s",
-            vec_str(alpha),
-            vec_str(beta),
-            vec_str(epsilon),
-            roots_str(alpha, 1.0 / e_min),
-            roots_str(beta, 1.0 / e_min),
-            g(ctx.rate_hz),
-            g6(rho_link),
-            g6(rho_motor),
-            g(eps_min)
-        );
-        vec![if rho_link >= 1.0 || rho_motor >= 1.0 {
-            Finding::error(
-                Finding::OBSERVER,
-                format!(
-                    "{msg}: ε is too small for the control rate, the sampled observer \
-                     diverges (raise {} or control_rate_hz)",
-                    ctx.key("epsilon")
-                ),
-            )
-        } else {
-            Finding::info(Finding::OBSERVER, msg)
-        }]
+        sampled_conditions(kind, "s² + α1 s + α2", alpha, beta, epsilon, ctx)
     }
+}
+
+/// The body of [`HighGain::sampled_gain_conditions`], shared with
+/// [`crate::LinkExtendedHighGain`]: `link_poly` names the link polynomial
+/// in the message.
+pub(crate) fn sampled_conditions(
+    kind: &str,
+    link_poly: &str,
+    alpha: &[f64],
+    beta: &[f64],
+    epsilon: &[f64],
+    ctx: &DesignContext<'_>,
+) -> Vec<Finding> {
+    let t = ctx.period;
+    let roots_str = |c: &[f64], scale: f64| -> String {
+        let r: Vec<Complex<f64>> = polynomial_roots(c).iter().map(|z| z * scale).collect();
+        eig_str(&r)
+    };
+    let e_min = epsilon.iter().copied().fold(f64::INFINITY, f64::min);
+    let rho_link = epsilon
+        .iter()
+        .map(|e| chain_spectral_radius(alpha, *e, t))
+        .fold(0.0, f64::max);
+    let rho_motor = epsilon
+        .iter()
+        .map(|e| chain_spectral_radius(beta, *e, t))
+        .fold(0.0, f64::max);
+    let smallest = |c: &[f64]| -> f64 {
+        // the chain is stable for ε above a threshold: bisect in log ε
+        let (mut lo, mut hi) = (1e-9_f64, 10.0_f64);
+        if chain_spectral_radius(c, hi, t) >= 1.0 {
+            return f64::INFINITY;
+        }
+        for _ in 0..80 {
+            let mid = (lo * hi).sqrt();
+            if chain_spectral_radius(c, mid, t) < 1.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    };
+    let eps_min = smallest(alpha).max(smallest(beta));
+    let msg = format!(
+        "kind = {kind}: {link_poly} with α = {} and the motor polynomial with β = {} \
+         are Hurwitz; ε = {} s puts the link poles at {} 1/s and the motor poles at {} \
+         1/s (smallest ε); the correction chains sampled at {} Hz have spectral radii {} \
+         (link) and {} (motor), stable for ε > {} s",
+        vec_str(alpha),
+        vec_str(beta),
+        vec_str(epsilon),
+        roots_str(alpha, 1.0 / e_min),
+        roots_str(beta, 1.0 / e_min),
+        g(ctx.rate_hz),
+        g6(rho_link),
+        g6(rho_motor),
+        g(eps_min)
+    );
+    vec![if rho_link >= 1.0 || rho_motor >= 1.0 {
+        Finding::error(
+            Finding::OBSERVER,
+            format!(
+                "{msg}: ε is too small for the control rate, the sampled observer \
+                 diverges (raise {} or control_rate_hz)",
+                ctx.key("epsilon")
+            ),
+        )
+    } else {
+        Finding::info(Finding::OBSERVER, msg)
+    }]
 }
 
 impl DesignConditions for HighGain {

@@ -5,6 +5,9 @@
 //! - [`HighGain`]: the extended high-gain observer of paper eq. (6) (EHGO,
 //!   with the lumped motor-side disturbance σ̂) and the plain high-gain
 //!   observer (HGO), on the observer's nonlinear model;
+//! - [`LinkExtendedHighGain`]: the EHGO with a second extended state, the
+//!   lumped link-side disturbance δ̂, which removes the velocity bias that
+//!   link-side model errors leave in the EHGO;
 //! - [`Luenberger`]: a linear observer on the flexible model linearised at
 //!   an operating point, discretised exactly, gains by pole placement;
 //! - [`Ekf`]: an extended Kalman filter on the full flexible model, with an
@@ -45,6 +48,7 @@ mod ekf;
 mod flex;
 mod gains;
 mod high_gain;
+mod high_gain_link;
 mod linalg;
 mod luenberger;
 mod state;
@@ -58,5 +62,6 @@ pub use flexjoint_analysis::{
     eigenvalues, hurwitz, polynomial_roots, spectral_radius, spectral_radius_by_powers,
 };
 pub use high_gain::{chain_spectral_radius, HighGain, HighGainGains};
+pub use high_gain_link::{LinkExtendedGains, LinkExtendedHighGain};
 pub use luenberger::{Luenberger, LuenbergerPoles};
 pub use state::{error_map, StateObserver};

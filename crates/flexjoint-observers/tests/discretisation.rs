@@ -1,9 +1,13 @@
-//! The EHGO's discretisation at the control rate: stable where explicit
-//! Euler is not (the friction slope at rest), and first-order accurate.
+//! The discretisation of the EHGO and of the link-extended EHGO at the
+//! control rate: stable where explicit Euler is not (the friction slope at
+//! rest), and first-order accurate.
 
 use flexjoint_core::{Estimate, FlexState, Measurement, Observer, Plant};
 use flexjoint_model::{crba, gravity, Data, Robot};
-use flexjoint_observers::{error_map, spectral_radius, HighGain, HighGainGains, StateObserver};
+use flexjoint_observers::{
+    error_map, spectral_radius, HighGain, HighGainGains, LinkExtendedGains, LinkExtendedHighGain,
+    StateObserver,
+};
 use flexjoint_sim::{IntegratorConfig, NativePlant};
 use nalgebra::DVector;
 
@@ -51,21 +55,45 @@ fn friction_slope_at_rest_is_stable_only_when_taken_implicitly() {
         (est.qd.norm() + est.thetad.norm() + est.sigma.norm()) < 1e-9,
         "{est:?}"
     );
+    // the same for the link-extended observer with the tuned gains, whose
+    // δ̂ must stay zero at the exact estimate
+    let link = LinkExtendedHighGain::new(&r, &LinkExtendedGains::tuned()).unwrap();
+    let mut o: Box<dyn StateObserver> = Box::new(link.clone());
+    o.reset(&y);
+    o.set_estimate(&e);
+    let rho = spectral_radius(&error_map(o.as_ref(), &y, &tau, t)).unwrap();
+    assert!(rho < 1.0, "ehgo_link: {rho}");
+    let mut link = link;
+    link.reset(&y);
+    link.set_estimate(&e);
+    link.update(&y, &tau, t);
+    let est = link.estimate();
+    let delta: f64 = link.link_disturbance().iter().map(|d| d.abs()).sum();
+    assert!(
+        (est.qd.norm() + est.thetad.norm() + est.sigma.norm() + delta) < 1e-9,
+        "{est:?} δ̂ {:?}",
+        link.link_disturbance()
+    );
 }
 
 /// RMS link- and motor-velocity errors of the EHGO with an exact model on
 /// the noise-free single link swung by a sinusoid, for t in [1, 3] s.
 fn velocity_error(period: f64) -> (f64, f64) {
     let r = robot("robots/single-link/single-link.toml");
+    let mut obs = HighGain::ehgo(&r, &HighGainGains::paper()).unwrap();
+    velocity_error_of(&mut obs, &r, period)
+}
+
+/// The same for `obs` on `r` (the single link).
+fn velocity_error_of(obs: &mut dyn Observer, r: &Robot, period: f64) -> (f64, f64) {
     let mut plant = NativePlant::new(
-        &r,
+        r,
         IntegratorConfig::Rk4 {
             step: period / 10.0,
         },
     )
     .unwrap();
     plant.reset(&FlexState::zeros(1)).unwrap();
-    let mut obs = HighGain::ehgo(&r, &HighGainGains::paper()).unwrap();
     let mut y = Measurement::zeros(1);
     plant.measure(&mut y);
     obs.reset(&y);
@@ -103,5 +131,24 @@ fn discretisation_error_is_first_order_in_the_period() {
     for (a, b) in [(l1, l2), (l2, l4), (m1, m2), (m2, m4)] {
         let ratio = a / b;
         assert!((1.5..2.5).contains(&ratio), "ratio {ratio} ({a} / {b})");
+    }
+}
+
+#[test]
+fn link_extended_discretisation_is_first_order_in_the_period() {
+    let r = robot("robots/single-link/single-link.toml");
+    let mut errors = Vec::new();
+    for period in [1e-3, 5e-4, 2.5e-4] {
+        let mut obs = LinkExtendedHighGain::new(&r, &LinkExtendedGains::tuned()).unwrap();
+        errors.push(velocity_error_of(&mut obs, &r, period));
+    }
+    let (l1, m1) = errors[0];
+    // measured at 1 kHz: see docs/observers.md ("Accuracy")
+    assert!(l1 < 5e-3 && m1 < 0.5, "{l1} {m1}");
+    for w in errors.windows(2) {
+        for (a, b) in [(w[0].0, w[1].0), (w[0].1, w[1].1)] {
+            let ratio = a / b;
+            assert!((1.5..2.5).contains(&ratio), "ratio {ratio} ({a} / {b})");
+        }
     }
 }

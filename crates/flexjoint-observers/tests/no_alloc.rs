@@ -5,7 +5,8 @@
 use flexjoint_core::{FlexState, Measurement, Observer};
 use flexjoint_model::Robot;
 use flexjoint_observers::{
-    Ekf, EkfNoise, FiniteDifference, HighGain, HighGainGains, Luenberger, LuenbergerPoles,
+    Ekf, EkfNoise, FiniteDifference, HighGain, HighGainGains, LinkExtendedGains,
+    LinkExtendedHighGain, Luenberger, LuenbergerPoles,
 };
 use flexjoint_testkit::allocations_during as allocations;
 use nalgebra::DVector;
@@ -48,6 +49,8 @@ fn observer_updates_do_not_allocate() {
     };
     let mut hgo = HighGain::hgo(&robot, &hgo_gains).unwrap();
     assert_eq!(updates(&mut hgo), 0, "hgo");
+    let mut link = LinkExtendedHighGain::new(&robot, &LinkExtendedGains::tuned()).unwrap();
+    assert_eq!(updates(&mut link), 0, "ehgo_link");
     let mut x0 = FlexState::zeros(3);
     x0.q[2] = 0.05;
     x0.theta[2] = 100.0;

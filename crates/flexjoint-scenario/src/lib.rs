@@ -45,11 +45,11 @@ pub use folder::{
 pub use identify::{identify, Identified};
 pub use kinds::{
     model_based, AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig,
-    ControllerKind, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation,
-    ExactConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig, NativePlantKind,
-    NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig, PlantContext, PlantKind,
-    ProjectionConfig, RapierPlantKind, Registry, Resolved, ResolvedController, ResolvedObserver,
-    ScenarioPlant, StateObserverResult,
+    ControllerKind, DifferenceConfig, EhgoConfig, EhgoLinkConfig, EkfConfig, EstimateOffset,
+    Estimation, ExactConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig,
+    NativePlantKind, NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig, PlantContext,
+    PlantKind, ProjectionConfig, RapierPlantKind, Registry, Resolved, ResolvedController,
+    ResolvedObserver, ScenarioPlant, StateObserverResult,
 };
 pub use online::OnlineMetrics;
 pub use per_joint::PerJoint;

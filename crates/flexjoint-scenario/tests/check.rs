@@ -284,6 +284,7 @@ fn estimation_experiment_checks_its_observer() {
         &["observer.kind=hgo", "observer.beta=[6, 11]"][..],
         &["observer={kind=\"luenberger\"}"],
         &["observer={kind=\"ekf\"}"],
+        &["observer={kind=\"ehgo_link\"}"],
     ] {
         let f = findings("observer.toml", kind);
         assert!(errors_in(&f, Finding::OBSERVER).is_empty(), "{kind:?}");
@@ -408,4 +409,75 @@ fn gains_outside_the_design_conditions_are_flagged() {
         ],
     );
     assert_eq!(design_warnings(&f, "q1").len(), 1);
+}
+
+#[test]
+fn link_extended_observer_is_checked_and_its_bad_gains_are_rejected() {
+    let f = findings("observer_link.toml", &[]);
+    let obs: Vec<&Finding> = f.iter().filter(|x| x.topic == Finding::OBSERVER).collect();
+    assert!(errors_in(&f, Finding::OBSERVER).is_empty(), "{obs:#?}");
+    assert!(
+        obs.iter().any(|x| x.message.contains("kind = ehgo_link")
+            && x.message.contains("s³ + α1 s² + α2 s + α3")
+            && x.message.contains("stable for ε >")),
+        "{obs:#?}"
+    );
+    assert!(
+        obs.iter().any(|x| x
+            .message
+            .contains("spectral radius of the linearised error map")),
+        "{obs:#?}"
+    );
+    // ε too small for 1 kHz: the third-order chains diverge
+    let f = findings("observer_link.toml", &["observer.epsilon=0.002"]);
+    let e = errors_in(&f, Finding::OBSERVER);
+    assert!(
+        e.iter()
+            .any(|x| x.message.contains("raise observer.epsilon")),
+        "{e:#?}"
+    );
+    let build_err = |o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+        let (s, dir) = Scenario::from_file(&scenario_path("observer_link.toml"), &o).unwrap();
+        match build(s, &dir, "observer_link.toml") {
+            Ok(_) => panic!("{o:?} should be rejected"),
+            Err(e) => flexjoint_testkit::one_line(&e),
+        }
+    };
+    for (set, expected) in [
+        (
+            "observer.alpha=[1, 1, 2]",
+            "observer.alpha = [1.0, 1.0, 2.0]",
+        ),
+        ("observer.alpha=[3, 2]", "observer.alpha: expected 3 gains"),
+        (
+            "observer.alpha=[3, nan, 1]",
+            "observer.alpha = [3.0, NaN, 1.0]",
+        ),
+        ("observer.beta=[6, 11]", "observer.beta: expected 3 gains"),
+        (
+            "observer.beta=[-6, 11, 6]",
+            "observer.beta = [-6.0, 11.0, 6.0]",
+        ),
+        ("observer.epsilon=0", "observer.epsilon = 0"),
+        ("observer.epsilon=-0.01", "observer.epsilon = -0.01"),
+        ("observer.epsilon=nan", "observer.epsilon = NaN"),
+        ("observer.epsilon=[0.01, 0.02]", "observer.epsilon"),
+    ] {
+        let e = build_err(&[set]);
+        assert!(e.contains(expected), "{set}: {e}");
+    }
+    // unknown keys are rejected when the file is read
+    let o = vec!["observer.gamma=[1.0]".to_owned()];
+    let e = Scenario::from_file(&scenario_path("observer_link.toml"), &o)
+        .err()
+        .map(|e| flexjoint_testkit::one_line(&e))
+        .or_else(|| {
+            let (s, dir) = Scenario::from_file(&scenario_path("observer_link.toml"), &o).ok()?;
+            build(s, &dir, "observer_link.toml")
+                .err()
+                .map(|e| flexjoint_testkit::one_line(&e))
+        })
+        .expect("an unknown key must be rejected");
+    assert!(e.contains("gamma"), "{e}");
 }

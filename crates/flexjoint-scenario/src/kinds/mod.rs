@@ -89,8 +89,8 @@ pub use controllers::{
     ProjectionConfig,
 };
 pub use observers::{
-    model_based, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, HgoConfig,
-    HighGainConfig, LuenbergerConfig, NoObserverConfig,
+    model_based, DifferenceConfig, EhgoConfig, EhgoLinkConfig, EkfConfig, EstimateOffset,
+    HgoConfig, HighGainConfig, LuenbergerConfig, NoObserverConfig,
 };
 pub use plants::{NativePlantKind, PlantContext, PlantKind, RapierPlantKind, ScenarioPlant};
 

@@ -15,6 +15,7 @@ builtin_kinds! { register_observer;
     none { NoObserverConfig => "none" },
     difference { DifferenceConfig => "difference" },
     high_gain { EhgoConfig => "ehgo", HgoConfig => "hgo" },
+    high_gain_link { EhgoLinkConfig => "ehgo_link" },
     luenberger { LuenbergerConfig => "luenberger" },
     ekf { EkfConfig => "ekf" },
 }

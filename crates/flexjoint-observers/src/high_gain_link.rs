@@ -1,0 +1,551 @@
+//! An extended high-gain observer with a second extended state on the link
+//! side: the link channel of paper eq. (6) made third order with a lumped
+//! link acceleration disturbance δ̂, beside the motor-side σ̂.
+
+use flexjoint_analysis::{DesignConditions, DesignContext, Finding};
+use flexjoint_core::{Error, Estimate, Measurement, Observer};
+use flexjoint_model::{mass_matrix_and_bias, Data, Robot};
+use nalgebra::{Complex, DMatrix, DVector};
+
+use crate::flex::Layout;
+use crate::gains::{check_epsilon, check_hurwitz};
+use crate::high_gain::{force_and_slope, sampled_conditions, sup_exp_norm};
+use crate::linalg::ldlt_solve_in_place;
+use crate::state::StateObserver;
+
+/// Gains of [`LinkExtendedHighGain`]: `ε` (one value for every joint, or
+/// one per joint), the link polynomial `s³ + α₁ s² + α₂ s + α₃` and the
+/// motor polynomial `s³ + β₁ s² + β₂ s + β₃`, both Hurwitz.
+///
+/// [`LinkExtendedGains::tuned`] are the values documented for the RCMM's
+/// estimation experiment (docs/observers.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkExtendedGains {
+    /// High-gain parameter ε > 0 (s), one value or one per joint.
+    pub epsilon: Vec<f64>,
+    /// `[α₁, α₂, α₃]`: `s³ + α₁ s² + α₂ s + α₃` must be Hurwitz.
+    pub alpha: Vec<f64>,
+    /// `[β₁, β₂, β₃]`: `s³ + β₁ s² + β₂ s + β₃` must be Hurwitz.
+    pub beta: Vec<f64>,
+}
+
+impl LinkExtendedGains {
+    /// The gains tuned on the estimation experiment of docs/observers.md:
+    /// ε = 0.015 s, α = (3, 3, 1) (a triple link pole at −1/ε) and the
+    /// paper's β = (6, 11, 6).
+    #[must_use]
+    pub fn tuned() -> Self {
+        Self {
+            epsilon: vec![0.015],
+            alpha: vec![3.0, 3.0, 1.0],
+            beta: vec![6.0, 11.0, 6.0],
+        }
+    }
+}
+
+/// Per-joint correction gains of one third-order channel:
+/// `cₖ = coeffₖ / εᵏ`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Channel {
+    c1: f64,
+    c2: f64,
+    c3: f64,
+}
+
+impl Channel {
+    fn new(coeffs: &[f64], e: f64) -> Self {
+        Self {
+            c1: coeffs[0] / e,
+            c2: coeffs[1] / (e * e),
+            c3: coeffs[2] / (e * e * e),
+        }
+    }
+}
+
+/// Extended high-gain observer with a link-side extended state. Per
+/// elastic joint `i`, with the link encoder `y₁ = q`, the motor encoder
+/// `y₂ = θ`, `e₁ = y₁ − x̂₁` and `e₃ = y₂ − x̂₃`:
+///
+/// ```text
+/// x̂₁' = x̂₂ + (α₁/ε) e₁
+/// x̂₂' = φ₁(x̂) + δ̂ + (α₂/ε²) e₁
+/// δ̂'  = (α₃/ε³) e₁
+/// x̂₃' = x̂₄ + (β₁/ε) e₃
+/// x̂₄' = φ₂(τ, σ̂, x̂) + (β₂/ε²) e₃
+/// σ̂'  = Ĵ (β₃/ε³) e₃
+///
+/// φ₁ = M̂(x̂₁)⁻¹ (K (x̂₃/N − x̂₁) − Ĉ(x̂₁, x̂₂) x̂₂ − Ĝ(x̂₁) − F̂(x̂₂))
+/// φ₂ = Ĵ⁻¹ (τ + σ̂ − B̂ x̂₄ − K (x̂₃/N − x̂₁)/N)
+/// ```
+///
+/// `x̂₁, x̂₂` are the link position and velocity (q̂, q̂̇), `x̂₃, x̂₄` the
+/// motor position and velocity (θ̂, θ̂̇), `M̂, Ĉ, Ĝ, F̂, Ĵ, B̂` the
+/// observer's model (the controller's view of the robot), `K` the joint
+/// stiffness and `N` the gear ratio. The motor channel, φ₁ and φ₂ are
+/// those of [`crate::HighGain::ehgo`] (paper eq. 6 with the corrections of
+/// docs/observers.md). What is new is `δ̂` (rad/s² or m/s²): the model is
+/// taken as `q̈ = φ₁(x) + δ`, with `δ` the lumped link-side disturbance
+/// acceleration (residual gravity, friction and inertia errors of the
+/// model and external link forces, `δ = M̂⁻¹ (τ_ext − ΔM q̈ − ΔC q̇ − ΔG −
+/// ΔF)`), and estimated as an extended state (Freidovich & Khalil,
+/// "Performance recovery of feedback-linearization-based designs", IEEE
+/// TAC 53(10), 2008; Khalil, *High-Gain Observers in Nonlinear Feedback
+/// Control*, SIAM 2017, §2.3). The link error then obeys
+/// `s³ + (α₁/ε) s² + (α₂/ε²) s + α₃/ε³` (poles at the α roots over ε): a
+/// constant `δ` leaves no steady-state error, where the second-order link
+/// channel of the EHGO keeps the velocity bias `ε (α₁/α₂) δ`; a slowly
+/// varying one leaves `q̇ − q̂̇ ≈ ε² (α₁/α₃) δ̇`.
+///
+/// **Gain rules.** `α` and `β` Hurwitz (checked when built); ε per joint,
+/// `ε > 0`, and large enough for the sampled correction chains to be
+/// stable at the control period ([`crate::chain_spectral_radius`];
+/// [`LinkExtendedHighGain::sampled_gain_conditions`] reports the
+/// threshold). Smaller ε reduces the bias `ε² (α₁/α₃) δ̇` and increases
+/// peaking and noise gain.
+///
+/// **Rigid joints** (`θ = N q`) have no motor channel and their link
+/// equation carries the motor input, so a link-side and a motor-side
+/// disturbance cannot be told apart there: their third-order link channel
+/// (gains α) estimates σ̂ as the EHGO's does,
+/// `σ̂' = (M̂_ii + N² Ĵ)/N · (α₃/ε³) e₁`, and δ̂ stays zero.
+///
+/// **Discretisation** at the sample period `T`: the scheme of
+/// [`crate::HighGain`] (docs/observers.md), with δ̂ held over the period.
+/// A prediction by semi-implicit Euler, velocities first with the friction
+/// slope `D = max(F̂'(x̂₂), 0)` and the motor damping implicit,
+///
+/// ```text
+/// (M̂ + T D) Δ = T (K(x̂₃/N − x̂₁) − Ĉx̂₂ − Ĝ − F̂(x̂₂) + M̂ δ̂),   x̂₂⁻ = x̂₂ + Δ
+/// x̂₄⁻ = (x̂₄ + T (τ + σ̂ − K(x̂₃/N − x̂₁)/N)/Ĵ) / (1 + T B̂/Ĵ)
+/// x̂₁⁻ = x̂₁ + T x̂₂⁻,   x̂₃⁻ = x̂₃ + T x̂₄⁻
+/// ```
+///
+/// (`M̂ δ̂` in the right-hand side is the linearly implicit Euler step of
+/// `q̈ = φ₁ + δ̂` with the friction at the new velocity), then the
+/// correction with the innovation of the predicted positions,
+/// `e₁ = y₁ − x̂₁⁻`: `x̂₁ = x̂₁⁻ + T (α₁/ε) e₁`, `x̂₂ = x̂₂⁻ + T (α₂/ε²) e₁`,
+/// `δ̂ += T (α₃/ε³) e₁`, likewise for the motor channel and σ̂. For the
+/// chain of integrators this is exactly the sampled chain that
+/// [`crate::chain_spectral_radius`] analyses. One update costs one
+/// `mass_matrix_and_bias`, one `n × n` `LDLᵀ` solve and one product
+/// `M̂ δ̂`, and does not allocate.
+///
+/// State layout ([`StateObserver`]): `(q̂ [n], q̂̇ [n], θ̂_e [m], θ̂̇_e [m],
+/// σ̂ [n], δ̂_e [m])`, `e` the `m` elastic joints. [`Observer::reset`] sets
+/// `q̂ = y₁`, `θ̂ = y₂` and zero velocities, σ̂ and δ̂;
+/// [`StateObserver::set_estimate`] leaves δ̂ as it is (the estimate does
+/// not carry it). δ̂ is read with [`LinkExtendedHighGain::link_disturbance`]
+/// and, as a link torque `M̂(q̂) δ̂`, with
+/// [`LinkExtendedHighGain::link_disturbance_torque`].
+///
+/// # Example
+/// ```
+/// use flexjoint_core::{Measurement, Observer};
+/// use flexjoint_model::Robot;
+/// use flexjoint_observers::{LinkExtendedGains, LinkExtendedHighGain};
+/// # let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../");
+/// let robot = Robot::from_file(format!("{root}robots/single-link/single-link.toml"))?;
+/// let mut obs = LinkExtendedHighGain::new(&robot, &LinkExtendedGains::tuned())?;
+/// let y = Measurement::zeros(1);
+/// obs.reset(&y);
+/// obs.update(&y, &nalgebra::DVector::zeros(1), 1e-3);
+/// assert_eq!(obs.link_disturbance()[0], 0.0); // hanging at rest: nothing to explain
+/// // a second-order α is rejected
+/// let bad = LinkExtendedGains { alpha: vec![3.0, 2.0], ..LinkExtendedGains::tuned() };
+/// assert!(LinkExtendedHighGain::new(&robot, &bad).is_err());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct LinkExtendedHighGain {
+    robot: Robot,
+    data: Data,
+    layout: Layout,
+    gains: LinkExtendedGains,
+    epsilon: Vec<f64>,
+    link: Vec<Channel>,
+    motor: Vec<Channel>,
+    est: Estimate,
+    /// δ̂ per joint (zero for rigid joints), rad/s² or m/s².
+    delta: Vec<f64>,
+    /// M̂ of the last prediction, for `link_disturbance_torque`.
+    mass: DMatrix<f64>,
+    // workspace
+    a: DMatrix<f64>,
+    rhs: DVector<f64>,
+    reflected: Vec<f64>,
+    motor_pred: Vec<f64>,
+}
+
+impl LinkExtendedHighGain {
+    /// The observer on `robot` (the observer's view of the robot; cloned
+    /// once) with `gains`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for `ε ≤ 0` or not finite,
+    /// [`Error::Invalid`] for a wrong number of ε values or gains, or a
+    /// gain polynomial that is not Hurwitz (`observer.alpha`,
+    /// `observer.beta`), and errors of invalid joint data.
+    pub fn new(robot: &Robot, gains: &LinkExtendedGains) -> Result<Self, Error> {
+        let (model, joints) = (&robot.model, &robot.joints);
+        let n = model.dof();
+        robot.check_joints("observer joints")?;
+        let epsilon = check_epsilon(&gains.epsilon, n)?;
+        check_hurwitz("observer.alpha", &gains.alpha, 3)?;
+        check_hurwitz("observer.beta", &gains.beta, 3)?;
+        let link = epsilon
+            .iter()
+            .map(|e| Channel::new(&gains.alpha, *e))
+            .collect();
+        let motor = epsilon
+            .iter()
+            .map(|e| Channel::new(&gains.beta, *e))
+            .collect();
+        Ok(Self {
+            data: Data::new(model),
+            robot: robot.clone(),
+            layout: Layout::new(joints),
+            gains: gains.clone(),
+            epsilon,
+            link,
+            motor,
+            est: Estimate::zeros(n),
+            delta: vec![0.0; n],
+            mass: DMatrix::zeros(n, n),
+            a: DMatrix::zeros(n, n),
+            rhs: DVector::zeros(n),
+            reflected: vec![0.0; n],
+            motor_pred: vec![0.0; n],
+        })
+    }
+
+    /// The gains as configured.
+    #[must_use]
+    pub fn gains(&self) -> &LinkExtendedGains {
+        &self.gains
+    }
+
+    /// ε per joint.
+    #[must_use]
+    pub fn epsilon(&self) -> &[f64] {
+        &self.epsilon
+    }
+
+    /// The observer's view of the robot.
+    #[must_use]
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The link-side disturbance estimate δ̂ per joint, as an acceleration
+    /// (rad/s² for a revolute joint, m/s² for a prismatic one); zero for
+    /// rigid joints, whose lumped disturbance is in σ̂.
+    #[must_use]
+    pub fn link_disturbance(&self) -> &[f64] {
+        &self.delta
+    }
+
+    /// δ̂ as generalized link forces, `M̂ δ̂` (N·m or N) with the mass
+    /// matrix of the last update's prediction (zero before the first
+    /// update), into `out` (length `n`): the torque a controller adds to
+    /// cancel the link-side disturbance.
+    pub fn link_disturbance_torque(&self, out: &mut [f64]) {
+        let n = self.delta.len();
+        for (i, o) in out.iter_mut().enumerate().take(n) {
+            *o = (0..n).map(|j| self.mass[(i, j)] * self.delta[j]).sum();
+        }
+    }
+
+    /// Continuous-time poles of the correction channels of joint `i`
+    /// (1/s): the roots of the α polynomial over ε (link) and of the β
+    /// polynomial over ε (motor; empty for a rigid joint).
+    #[must_use]
+    pub fn channel_poles(&self, i: usize) -> (Vec<Complex<f64>>, Vec<Complex<f64>>) {
+        let e = self.epsilon[i];
+        let scale = |c: &[f64]| -> Vec<Complex<f64>> {
+            flexjoint_analysis::polynomial_roots(c)
+                .iter()
+                .map(|z| z / e)
+                .collect()
+        };
+        let motor = if self.robot.joints[i].is_elastic() {
+            scale(&self.gains.beta)
+        } else {
+            Vec::new()
+        };
+        (scale(&self.gains.alpha), motor)
+    }
+
+    /// Khalil's peaking constants `k = sup_{s ≥ 0} ‖exp(A₀ s)‖₂` of the
+    /// companion matrices of the α and β polynomials: with the scaled
+    /// errors `η = (ẽ₁/ε², ẽ₂/ε, ẽ_δ)` the pure chain obeys `‖η(t)‖ ≤ k
+    /// ‖η(0)‖` (Khalil 2017, §2.2). Returns `(k_link, k_motor)` for joint
+    /// `i` (`k_motor = 0` for a rigid joint).
+    #[must_use]
+    pub fn peaking_constants(&self, i: usize) -> (f64, f64) {
+        let motor = if self.robot.joints[i].is_elastic() {
+            sup_exp_norm(&self.gains.beta)
+        } else {
+            0.0
+        };
+        (sup_exp_norm(&self.gains.alpha), motor)
+    }
+
+    /// The sampled-data gain conditions of `kind` with the link gains
+    /// `alpha` (`s³ + α₁ s² + α₂ s + α₃`), the motor gains `beta` and one
+    /// `epsilon` per joint at the control period of `ctx`: the poles, the
+    /// spectral radii of both third-order correction chains sampled at `T`
+    /// ([`crate::chain_spectral_radius`]) and the smallest stable ε, as
+    /// [`crate::HighGain::sampled_gain_conditions`] reports them for the
+    /// EHGO. One [`Finding::OBSERVER`], an error naming `<key>.epsilon`
+    /// when a chain is unstable.
+    #[must_use]
+    pub fn sampled_gain_conditions(
+        kind: &str,
+        alpha: &[f64],
+        beta: &[f64],
+        epsilon: &[f64],
+        ctx: &DesignContext<'_>,
+    ) -> Vec<Finding> {
+        sampled_conditions(kind, "s³ + α1 s² + α2 s + α3", alpha, beta, epsilon, ctx)
+    }
+
+    /// One update; see the type's documentation for the scheme.
+    fn step(&mut self, y: &Measurement, tau: &DVector<f64>, h: f64) {
+        if mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.est.q, &self.est.qd)
+            .is_err()
+        {
+            return;
+        }
+        let n = self.robot.joints.len();
+        self.mass.copy_from(self.data.mass_matrix());
+        self.a.copy_from(&self.mass);
+        // plain slices in the per-joint loops (the matrices column-major)
+        let bias = self.data.tau().as_slice();
+        let mass = self.mass.as_slice();
+        let a = self.a.as_mut_slice();
+        let rhs = self.rhs.as_mut_slice();
+        let tau = tau.as_slice();
+        let delta = self.delta.as_slice();
+        let est = &mut self.est;
+        {
+            let (q, qd, theta, thetad, sigma) = (
+                est.q.as_slice(),
+                est.qd.as_slice(),
+                est.theta.as_slice(),
+                est.thetad.as_slice(),
+                est.sigma.as_slice(),
+            );
+            // prediction of the velocities
+            for (i, jp) in self.robot.joints.iter().enumerate() {
+                let v = qd[i];
+                let (f, slope) = force_and_slope(&jp.friction, v);
+                // (M̂ δ̂)_i: δ̂ is zero on rigid joints, where the reflected
+                // motor inertia of the diagonal would not multiply it anyway
+                let mut md = 0.0;
+                for (j, dj) in delta.iter().enumerate() {
+                    md += mass[i + j * n] * dj;
+                }
+                let mut r = md - bias[i] - f;
+                let mut d = slope.max(0.0);
+                let ii = i + i * n;
+                if jp.is_elastic() {
+                    let tk = jp.spring(q[i], theta[i]);
+                    r += tk;
+                    self.motor_pred[i] =
+                        jp.motor_velocity_step(thetad[i], tau[i] + sigma[i], tk, h);
+                    self.reflected[i] = jp.motor_inertia;
+                } else {
+                    a[ii] += jp.reflected_inertia();
+                    self.reflected[i] = a[ii] / jp.gear_ratio;
+                    r += jp.link_side_torque(tau[i] + sigma[i]);
+                    d += jp.reflected_damping();
+                    // the damping is implicit: its explicit part is −D v
+                    r -= jp.reflected_damping() * v;
+                }
+                a[ii] += h * d;
+                rhs[i] = h * r;
+            }
+        }
+        if !ldlt_solve_in_place(&mut self.a, &mut self.rhs) {
+            return;
+        }
+        let rhs = self.rhs.as_slice();
+        let (yq, ytheta) = (y.q.as_slice(), y.theta.as_slice());
+        let (q, qd, theta, thetad, sigma) = (
+            est.q.as_mut_slice(),
+            est.qd.as_mut_slice(),
+            est.theta.as_mut_slice(),
+            est.thetad.as_mut_slice(),
+            est.sigma.as_mut_slice(),
+        );
+        // prediction of the positions with the new velocities, then the
+        // correction with the innovation of the predicted positions
+        for (i, jp) in self.robot.joints.iter().enumerate() {
+            let qd_pred = qd[i] + rhs[i];
+            let q_pred = q[i] + h * qd_pred;
+            let e1 = yq[i] - q_pred;
+            let l = self.link[i];
+            q[i] = q_pred + h * l.c1 * e1;
+            qd[i] = qd_pred + h * l.c2 * e1;
+            if jp.is_elastic() {
+                self.delta[i] += h * l.c3 * e1;
+                let thd_pred = self.motor_pred[i];
+                let th_pred = theta[i] + h * thd_pred;
+                let e3 = ytheta[i] - th_pred;
+                let c = self.motor[i];
+                theta[i] = th_pred + h * c.c1 * e3;
+                thetad[i] = thd_pred + h * c.c2 * e3;
+                sigma[i] += h * c.c3 * self.reflected[i] * e3;
+            } else {
+                sigma[i] += h * l.c3 * self.reflected[i] * e1;
+                theta[i] = jp.motor_side(q[i]);
+                thetad[i] = jp.motor_side(qd[i]);
+            }
+        }
+    }
+}
+
+impl Observer for LinkExtendedHighGain {
+    fn dof(&self) -> usize {
+        self.layout.dof()
+    }
+
+    fn reset(&mut self, y: &Measurement) {
+        for (i, jp) in self.robot.joints.iter().enumerate() {
+            self.est.q[i] = y.q[i];
+            self.est.qd[i] = 0.0;
+            self.est.theta[i] = if jp.is_elastic() {
+                y.theta[i]
+            } else {
+                jp.motor_side(y.q[i])
+            };
+            self.est.thetad[i] = 0.0;
+            self.est.sigma[i] = 0.0;
+        }
+        self.delta.fill(0.0);
+    }
+
+    fn update(&mut self, y: &Measurement, tau: &DVector<f64>, dt: f64) {
+        self.step(y, tau, dt);
+    }
+
+    fn estimate(&self) -> &Estimate {
+        &self.est
+    }
+}
+
+impl StateObserver for LinkExtendedHighGain {
+    fn state_dim(&self) -> usize {
+        self.layout.dim() + self.layout.dof() + self.layout.elastic()
+    }
+
+    fn state(&self, out: &mut [f64]) {
+        self.layout.pack(&self.est, out);
+        let (d, n) = (self.layout.dim(), self.layout.dof());
+        for i in 0..n {
+            out[d + i] = self.est.sigma[i];
+        }
+        for (s, &i) in self.layout.elastic_joints().iter().enumerate() {
+            out[d + n + s] = self.delta[i];
+        }
+    }
+
+    fn set_state(&mut self, x: &[f64]) {
+        let ratio: Vec<f64> = self.robot.joints.iter().map(|j| j.gear_ratio).collect();
+        self.layout.unpack(x, &ratio, &mut self.est);
+        let (d, n) = (self.layout.dim(), self.layout.dof());
+        for i in 0..n {
+            self.est.sigma[i] = x[d + i];
+        }
+        self.delta.fill(0.0);
+        for (s, &i) in self.layout.elastic_joints().iter().enumerate() {
+            self.delta[i] = x[d + n + s];
+        }
+    }
+
+    fn set_estimate(&mut self, e: &Estimate) {
+        let mut x = vec![0.0; self.state_dim()];
+        self.state(&mut x);
+        self.layout.pack(e, &mut x);
+        let (d, n) = (self.layout.dim(), self.layout.dof());
+        for i in 0..n {
+            x[d + i] = e.sigma[i];
+        }
+        self.set_state(&x);
+    }
+
+    fn boxed_clone(&self) -> Box<dyn StateObserver> {
+        Box::new(self.clone())
+    }
+}
+
+impl DesignConditions for LinkExtendedHighGain {
+    /// [`LinkExtendedHighGain::sampled_gain_conditions`] of this
+    /// observer's gains and per-joint ε.
+    fn design_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
+        Self::sampled_gain_conditions(
+            "ehgo_link",
+            &self.gains.alpha,
+            &self.gains.beta,
+            &self.epsilon,
+            ctx,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain_spectral_radius;
+
+    #[test]
+    fn tuned_gains_are_stable_at_one_kilohertz() {
+        let g = LinkExtendedGains::tuned();
+        for c in [&g.alpha, &g.beta] {
+            assert!(chain_spectral_radius(c, g.epsilon[0], 1e-3) < 1.0);
+        }
+    }
+
+    #[test]
+    fn sampled_conditions_name_the_third_order_link_polynomial() {
+        let names = vec!["j".to_owned()];
+        let ctx = DesignContext::new(1e-3, &names, "observer");
+        let ok = LinkExtendedHighGain::sampled_gain_conditions(
+            "ehgo_link",
+            &[3.0, 3.0, 1.0],
+            &[6.0, 11.0, 6.0],
+            &[0.015],
+            &ctx,
+        );
+        assert_eq!(
+            ok[0].severity,
+            flexjoint_analysis::Severity::Info,
+            "{}",
+            ok[0]
+        );
+        assert!(
+            ok[0].message.contains("s³ + α1 s² + α2 s + α3"),
+            "{}",
+            ok[0]
+        );
+        let bad = LinkExtendedHighGain::sampled_gain_conditions(
+            "ehgo_link",
+            &[3.0, 3.0, 1.0],
+            &[6.0, 11.0, 6.0],
+            &[1e-3],
+            &ctx,
+        );
+        assert_eq!(bad[0].severity, flexjoint_analysis::Severity::Error);
+        assert!(
+            bad[0].message.contains("raise observer.epsilon"),
+            "{}",
+            bad[0]
+        );
+    }
+
+    #[test]
+    fn channel_gains_are_the_coefficients_over_powers_of_epsilon() {
+        let c = Channel::new(&[3.0, 3.0, 1.0], 0.5);
+        assert_eq!((c.c1, c.c2, c.c3), (6.0, 12.0, 8.0));
+    }
+}
