@@ -115,28 +115,28 @@ fn constant_link_disturbance_is_estimated_and_leaves_no_velocity_bias() {
     let mut obs = LinkExtendedHighGain::new(&r, &gains).unwrap();
     let (vel, sig) = run_uniform(&mut obs, &r, delta, period, 3.0);
     let d_hat = obs.link_disturbance()[0];
-    // the sampled scheme is first order in T: the residual errors are of
-    // order T a (velocity) and T δ-scale (δ̂), measured 1.5e-4 rad/s and
-    // 5e-4 rad/s²
-    assert!(
-        (d_hat - delta).abs() < 0.01 * delta,
-        "δ̂ = {d_hat}, δ = {delta}"
-    );
-    assert!(vel < 1e-3, "velocity error {vel}");
+    // δ̂ is exact at the fixed point; the velocity lags by T a/2 = 1.5e-4
+    // rad/s, the semi-implicit Euler prediction's error for a uniform
+    // acceleration a (the position is predicted with the new velocity)
+    assert!((d_hat - delta).abs() < 1e-6, "δ̂ = {d_hat}, δ = {delta}");
+    assert!(vel < 0.6 * period * 0.3, "velocity error {vel}");
     assert!(sig < 1e-6, "σ̂ = {sig} (the motor side is exact)");
     let mut torque = [0.0];
     obs.link_disturbance_torque(&mut torque);
     assert!((torque[0] - 0.26 * d_hat).abs() < 1e-9, "{torque:?}");
-    // the EHGO with the same ε keeps the bias ε (α₁/α₂) δ = 0.024 rad/s
+    // the EHGO with the same ε keeps the bias ε (α₁/α₂) δ of
+    // docs/observers.md, reduced by the spring term of the model, which
+    // adds K/I to the link gain α₂/ε² at the equilibrium of the error:
+    // (α₁/ε) δ / (α₂/ε² + K/I) = 0.0223 rad/s (measured 0.0219)
     let ehgo_gains = HighGainGains {
         epsilon: vec![eps],
         ..HighGainGains::paper()
     };
     let mut ehgo = HighGain::ehgo(&r, &ehgo_gains).unwrap();
     let (vel_ehgo, _) = run_uniform(&mut ehgo, &r, delta, period, 3.0);
-    let bias = eps * 3.0 / 2.0 * delta;
+    let bias = (3.0 / eps) * delta / (2.0 / (eps * eps) + 100.0 / 0.26);
     assert!(
-        (vel_ehgo - bias).abs() < 0.1 * bias,
+        (vel_ehgo - bias).abs() < 0.05 * bias,
         "EHGO velocity error {vel_ehgo}, predicted bias {bias}"
     );
 }
@@ -345,6 +345,8 @@ proptest! {
         e.qd[0] += dqd;
         obs.set_estimate(&e);
         let initial = dq.abs() / eps + dqd.abs() + delta.abs() * eps;
+        let (k, n_gear, inertia) = (100.0, 100.0, 0.26);
+        let mut acc_max = 0.0_f64;
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let steps = (80.0 * eps / t).round() as usize;
         for _ in 0..steps {
@@ -352,13 +354,16 @@ proptest! {
             y.q[0] = x[0];
             y.theta[0] = x[2];
             obs.update(&y, &tau_v, t);
+            acc_max = acc_max.max((k / inertia * (x[2] / n_gear - x[0]) + delta).abs());
         }
         let est = obs.estimate();
         let err_v = (est.qd[0] - x[1]).abs();
         let err_d = (obs.link_disturbance()[0] - delta).abs();
-        // the residual of the first-order scheme is of order T times the
-        // motion's acceleration (|q̈| ≤ a few rad/s² here)
-        prop_assert!(err_v < 0.01 * initial + 2e-3, "velocity error {err_v} (scale {initial})");
+        // the residual of the first-order scheme is of order T |q̈| / 2
+        prop_assert!(
+            err_v < 0.01 * initial + t * acc_max,
+            "velocity error {err_v} (scale {initial}, T |q̈| {})", t * acc_max
+        );
         prop_assert!(err_d < 0.01 * initial / eps + 0.05, "δ̂ error {err_d}");
     }
 }
