@@ -242,4 +242,8 @@ impl Controller for ExactOnline {
     fn adapted_parameters(&self) -> Option<&DVector<f64>> {
         Some(self.ident.estimate())
     }
+
+    fn adaptation_information(&self) -> Option<nalgebra::DMatrix<f64>> {
+        Some(self.ident.information_si())
+    }
 }

@@ -392,6 +392,16 @@ impl OnlineIdentification {
         &self.info
     }
 
+    /// The information matrix in SI coordinates, `R = D⁻¹ R̄ D⁻¹`
+    /// (allocates).
+    #[must_use]
+    pub fn information_si(&self) -> DMatrix<f64> {
+        let d = &self.scale;
+        DMatrix::from_fn(self.info.nrows(), self.info.ncols(), |i, j| {
+            self.info[(i, j)] / (d[i] * d[j])
+        })
+    }
+
     /// The scaling `D` of `x = D x̄`.
     #[must_use]
     pub fn scale(&self) -> &DVector<f64> {

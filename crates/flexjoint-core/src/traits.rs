@@ -228,6 +228,16 @@ pub trait Controller {
     fn adapted_parameters(&self) -> Option<&DVector<f64>> {
         None
     }
+
+    /// The information matrix `Σ φ wφᵀ` accumulated by an estimating
+    /// controller, in the coordinates of
+    /// [`Controller::adapted_parameters`]: which parameter directions the
+    /// run has excited, for excitation reports and the parameter error
+    /// along the excited subspace. `None` by default. Allocates; not for
+    /// the control step.
+    fn adaptation_information(&self) -> Option<nalgebra::DMatrix<f64>> {
+        None
+    }
 }
 
 /// A desired link trajectory `q_d(t)` with its first four derivatives.

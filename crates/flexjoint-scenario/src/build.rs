@@ -12,6 +12,7 @@ use flexjoint_sim::{
 };
 use nalgebra::{DMatrix, DVector};
 
+use crate::adaptation::ParameterLog;
 use crate::config::{Mismatch, Scenario, TrajectoryConfig};
 use crate::kinds::{
     BuildContext, PlantContext, Registry, ResolvedController, ResolvedObserver, ScenarioPlant,
@@ -43,6 +44,9 @@ pub struct Built {
     pub controller: Box<dyn Controller>,
     /// The `[controller]` table resolved to its kind's settings.
     pub controller_kind: ResolvedController,
+    /// The adapted parameters of the last run, when the controller adapts
+    /// (set by every run; [`crate::Adaptation`]).
+    pub parameter_log: Option<ParameterLog>,
     /// The `[observer]` table resolved to its kind's settings.
     pub observer_kind: ResolvedObserver,
     /// Reference.
@@ -359,6 +363,7 @@ fn build_with(
         observer,
         controller,
         controller_kind,
+        parameter_log: None,
         observer_kind,
         trajectory,
         actuators,

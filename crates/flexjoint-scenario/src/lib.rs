@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use flexjoint_core::escape_controls;
 use flexjoint_model::{ModelError, ValueError};
 
+mod adaptation;
 pub mod atomic;
 mod build;
 mod check;
@@ -28,6 +29,7 @@ mod stream;
 mod summary;
 mod trace;
 
+pub use adaptation::{Adaptation, ParameterLog, MAX_PARAMETER_ROWS};
 pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity, MAX_LINEAR_DOF};
 pub use compare::{

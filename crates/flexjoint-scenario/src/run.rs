@@ -10,6 +10,7 @@ use serde_json::json;
 
 use std::io::Write;
 
+use crate::adaptation::{Adaptation, Logging, ParameterLog};
 use crate::atomic::write_atomically;
 use crate::build::{reset, Built};
 use crate::folder::{RunStatus, Staging, MANIFEST};
@@ -162,6 +163,22 @@ pub fn run_recorded_until(
     stop: Option<&AtomicBool>,
 ) -> Result<Option<SimError>, ScenarioError> {
     reset(built)?;
+    let samples = built.loop_config.periods() + 1;
+    let mut log = built
+        .controller
+        .adapted_parameters()
+        .map(|x| ParameterLog::new(x.len(), samples));
+    let mut logging;
+    let controller: &mut dyn flexjoint_core::Controller = match log.as_mut() {
+        Some(log) => {
+            logging = Logging {
+                inner: built.controller.as_mut(),
+                log,
+            };
+            &mut logging
+        }
+        None => built.controller.as_mut(),
+    };
     let mut cl = ClosedLoop {
         plant: built.plant.as_mut(),
         sensors: &mut built.sensors,
@@ -169,14 +186,16 @@ pub fn run_recorded_until(
             .observer
             .as_mut()
             .map(|o| &mut **o as &mut dyn flexjoint_core::Observer),
-        controller: built.controller.as_mut(),
+        controller,
         trajectory: built.trajectory.as_ref(),
         actuators: &built.actuators,
         joint_names: &built.joint_names,
     };
-    Ok(cl
+    let error = cl
         .run_until(&built.loop_config, Some(&built.disturbance), recorder, stop)
-        .err())
+        .err();
+    built.parameter_log = log;
+    Ok(error)
 }
 
 /// The summary.json content.
@@ -305,13 +324,21 @@ fn write_summary_and_figures(
     scenario_file: &str,
 ) -> Result<Vec<PathBuf>, ScenarioError> {
     let js = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary(built, out, scenario_file))
-        .map_err(|e| ScenarioError::output(&js, e.into()))?;
+    let adaptation = Adaptation::of(built)?;
+    let mut summary = summary(built, out, scenario_file);
+    if let (Some(a), Some(map)) = (&adaptation, summary.as_object_mut()) {
+        map.insert("adaptation".to_owned(), a.summary());
+    }
+    let text =
+        serde_json::to_string_pretty(&summary).map_err(|e| ScenarioError::output(&js, e.into()))?;
     write_atomically(&js, |w| writeln!(w, "{text}")).map_err(|e| ScenarioError::output(&js, e))?;
     // Plots last: if they fail, the data is already on disk.
     let plots = write_plots(dir, &out.trace, &built.scenario.name)?;
     let mut paths = vec![js];
     paths.extend(plots);
+    if let Some(a) = &adaptation {
+        paths.extend(a.write(dir, &built.scenario.name)?);
+    }
     if let Some(c) = &out.trace.contact {
         // the tissue force and the port clearance over time
         let gap_mm: Vec<f64> = c.port_clearance.iter().map(|g| g * 1e3).collect();

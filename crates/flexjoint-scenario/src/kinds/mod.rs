@@ -62,6 +62,10 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use crate::per_joint::PerJoint;
 use crate::{InFile, ScenarioError};
 
+/// The names of an adapting controller's parameters and the true robot's
+/// values in those coordinates ([`ControllerKind::adapted_coordinates`]).
+pub type AdaptedCoordinates = (Vec<String>, DVector<f64>);
+
 /// Declares a family of built-in kinds, one line per file:
 /// `module { Config => "kind", … }` declares `module.rs`, re-exports its
 /// public items and registers each `Config` under its `kind` string with
@@ -346,6 +350,23 @@ pub trait ControllerKind: fmt::Debug + Send + Sync + 'static {
     fn design_conditions(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
         let _ = ctx;
         Vec::new()
+    }
+
+    /// For a controller that adapts parameters: the names of the entries
+    /// of [`Controller::adapted_parameters`] and the values the robot
+    /// `robot` has in those coordinates (the truth a run's estimates are
+    /// measured against), for the controller built on `model_robot`.
+    /// `None` (the default) for controllers that do not adapt.
+    ///
+    /// # Errors
+    /// [`ScenarioError`] when the coordinates cannot be computed.
+    fn adapted_coordinates(
+        &self,
+        model_robot: &Robot,
+        robot: &Robot,
+    ) -> Result<Option<AdaptedCoordinates>, ScenarioError> {
+        let _ = (model_robot, robot);
+        Ok(None)
     }
 }
 

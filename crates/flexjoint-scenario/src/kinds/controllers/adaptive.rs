@@ -172,4 +172,20 @@ impl ControllerKind for AdaptiveConfig {
         };
         AdaptiveController::design_conditions_of(m, &lambda, &kd, &kv, self.form, &ctx.design)
     }
+
+    /// The base parameters the law adapts (with gravity when
+    /// `adapt_gravity`).
+    fn adapted_coordinates(
+        &self,
+        model_robot: &flexjoint_model::Robot,
+        robot: &flexjoint_model::Robot,
+    ) -> Result<Option<crate::kinds::AdaptedCoordinates>, ScenarioError> {
+        let bad = |e: String| ScenarioError::invalid("<robot>", "controller", e);
+        let base = AdaptiveController::base_parameters_for(&model_robot.model, self.adapt_gravity)
+            .map_err(|e| bad(e.to_string()))?;
+        let truth = base
+            .from_standard(&robot.model.inertial_parameters())
+            .map_err(|e| bad(e.to_string()))?;
+        Ok(Some((base.names().to_vec(), truth)))
+    }
 }

@@ -1,7 +1,10 @@
 //! `[controller] kind = "exact_online"`: exact tracking on a model
 //! identified online (indirect adaptive control).
 
-use flexjoint_control::{ExactOnline, ExactOnlineOptions, FrictionCompensation, OnlineOptions};
+use flexjoint_control::{
+    ExactOnline, ExactOnlineOptions, FrictionCompensation, OnlineIdentification, OnlineOptions,
+};
+use flexjoint_model::Robot;
 use flexjoint_core::Controller;
 use serde::{Deserialize, Serialize};
 
@@ -140,5 +143,19 @@ impl ControllerKind for ExactOnlineConfig {
         Ok(Box::new(
             ExactOnline::new(ctx.model_robot, gains, options).map_err(ctx.component_error())?,
         ))
+    }
+
+    fn adapted_coordinates(
+        &self,
+        model_robot: &Robot,
+        robot: &Robot,
+    ) -> Result<Option<crate::kinds::AdaptedCoordinates>, ScenarioError> {
+        let n = model_robot.model.dof();
+        let id = OnlineIdentification::new(model_robot, OnlineOptions::new(n))
+            .map_err(|e| ScenarioError::invalid("<robot>", "controller", e.to_string()))?;
+        let x = id
+            .coordinates_of(robot)
+            .map_err(|e| ScenarioError::invalid("<robot>", "controller", e.to_string()))?;
+        Ok(Some((id.names(), x)))
     }
 }
