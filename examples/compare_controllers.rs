@@ -2,14 +2,19 @@
 //! quantized noisy encoders, torque limits and model errors
 //! (robots/rcmm/scenarios/{adaptive,pd,singular_perturbation,exact}.toml),
 //! at the paper's joint stiffness and with every joint 10× softer and 10×
-//! stiffer (`stiffness_scale`). Prints the markdown table of
+//! stiffer (`stiffness_scale`), then every law including the online-identified
+//! exact control (`exact_online.toml`) under common conditions (the
+//! link-extended EHGO, 60 s). Prints the markdown tables of
 //! docs/controllers.md.
 //!
 //! Run: `cargo run --release --example compare_controllers`
 
 use std::path::Path;
 
-use flexjoint::scenario::{compare_controllers, markdown, COMPARED_LAWS, STIFFNESS_SCALES};
+use flexjoint::scenario::{
+    compare_controllers, markdown, COMPARED_LAWS, STIFFNESS_SCALES, UNCERTAINTY_LAWS,
+    UNCERTAINTY_OVERRIDES,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/rcmm/scenarios");
@@ -23,5 +28,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     })?;
     println!("\nWithout torque limits (the laws alone; the peak-torque column shows what they ask for):\n");
     print!("{}", markdown(&unlimited));
+    let common: Vec<String> = UNCERTAINTY_OVERRIDES
+        .iter()
+        .map(|s| (*s).to_owned())
+        .collect();
+    let uncertain = compare_controllers(&dir, &UNCERTAINTY_LAWS, scales, &common, &mut |w| {
+        eprintln!("ran {w} under the common uncertainty conditions");
+    })?;
+    println!(
+        "\nUnder model uncertainty, every law with the link-extended EHGO, 60 s, metrics over the \
+         last 6 s (UNCERTAINTY_OVERRIDES):\n"
+    );
+    print!("{}", markdown(&uncertain));
     Ok(())
 }

@@ -3,9 +3,7 @@
 
 use std::path::Path;
 
-use flexjoint_control::AdaptiveController;
-
-use crate::{build, run, InFile, Scenario, ScenarioError};
+use crate::{build, run, Scenario, ScenarioError};
 
 /// Metrics of one scenario run for the comparison table.
 #[derive(Debug, Clone)]
@@ -43,23 +41,24 @@ pub fn compare_one(
     let (s, d) = Scenario::from_file(file, overrides)?;
     let mut b = build(s, &d, &shown)?;
     let out = run(&mut b, &mut |_| {})?;
-    let adapted_error = match b.controller.adapted_parameters() {
-        Some(pi) => {
-            let base =
-                AdaptiveController::base_parameters_for(&b.robot.model, false).in_file(&shown)?;
-            let truth = base.from_standard(&b.robot.model.inertial_parameters())?;
-            let start = base.from_standard(&b.model_robot.model.inertial_parameters())?;
-            if pi.len() == truth.len() {
-                let scale = truth.norm();
-                Some((
-                    (&start - &truth).norm() / scale,
-                    (pi - &truth).norm() / scale,
-                ))
-            } else {
-                None
-            }
+    // start: the controller's prior (its model's values), end: its estimate
+    let adapted_error = match (
+        b.controller.adapted_parameters(),
+        b.controller_kind
+            .kind()
+            .adapted_coordinates(&b.model_robot, &b.robot)?,
+        b.controller_kind
+            .kind()
+            .adapted_coordinates(&b.model_robot, &b.model_robot)?,
+    ) {
+        (Some(pi), Some((_, truth)), Some((_, start))) if pi.len() == truth.len() => {
+            let scale = truth.norm();
+            Some((
+                (&start - &truth).norm() / scale,
+                (pi - &truth).norm() / scale,
+            ))
         }
-        None => None,
+        _ => None,
     };
     let m = &out.metrics;
     Ok(ComparisonRow {
@@ -120,6 +119,30 @@ pub fn markdown(rows: &[ComparisonRow]) -> String {
 
 /// The laws of the comparison in docs/controllers.md, by scenario name.
 pub const COMPARED_LAWS: [&str; 4] = ["adaptive", "pd", "singular_perturbation", "exact"];
+
+/// The laws of the comparison under model uncertainty of
+/// docs/controllers.md ("Adaptation under model uncertainty"): run with
+/// [`UNCERTAINTY_OVERRIDES`], so that every law has the same observer,
+/// duration and metrics window.
+pub const UNCERTAINTY_LAWS: [&str; 5] = [
+    "pd",
+    "adaptive",
+    "singular_perturbation",
+    "exact",
+    "exact_online",
+];
+
+/// The common conditions of the comparison under model uncertainty: 60 s
+/// of the paper's reference, metrics over the last 6 s, and the
+/// link-extended EHGO of `exact_online.toml` in every loop.
+pub const UNCERTAINTY_OVERRIDES: [&str; 6] = [
+    "duration=60",
+    "metrics.after_s=54",
+    "observer={ kind = \"ehgo_link\", epsilon = [0.01, 0.01, 0.06], alpha = [3.0, 3.0, 1.0], beta = [6.0, 11.0, 6.0] }",
+    "mismatch.inertia_percent=10",
+    "mismatch.gravity_percent=5",
+    "mismatch.friction_percent=10",
+];
 
 /// The joint-stiffness scales of that comparison: the paper's `K`, every
 /// joint 10× softer and 10× stiffer.
