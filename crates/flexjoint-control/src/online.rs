@@ -74,14 +74,10 @@ impl OnlineOptions {
 /// ```text
 /// x_{k+1} = Φ x_k + Γ u_k,   Φ = e^{−ωT} [[1 + ωT, T], [−ω² T, 1 − ωT]],
 ///                            Γ = (1 − e^{−ωT}(1 + ωT), ω² T e^{−ωT})
-/// ÿ_k = ω² ((u_{k−1} + u_k)/2 − y_k) − 2 ω ẏ_k
 /// ```
 ///
-/// so `y, ẏ, ÿ` are `H` applied to `u, u̇, ü` without differentiating the
-/// input. The held input makes the exact `ÿ(t)` a sawtooth of amplitude
-/// about `ω² u̇ T` that jumps at every sample from its end value (input
-/// `u_{k−1}`) to its start value (input `u_k`); `ÿ_k` is the mean of the
-/// two, the sawtooth's centre.
+/// so `y` is `H` applied to the held input and `ẏ` its exact time
+/// derivative, `H` applied to `u̇`, without differentiating the input.
 #[derive(Debug, Clone)]
 struct SecondOrderFilter {
     omega: f64,
@@ -121,11 +117,6 @@ impl SecondOrderFilter {
         self.yd.fill(0.0);
     }
 
-    /// `ÿ` of joint `i` at the end of the hold of input `u_i`.
-    fn acceleration(&self, i: usize, u: f64) -> f64 {
-        self.omega * self.omega * (u - self.y[i]) - 2.0 * self.omega * self.yd[i]
-    }
-
     /// Advances every joint by one period with the input `u_i(k)`.
     fn advance(&mut self, i: usize, u: f64) {
         let (y, yd) = (self.y[i], self.yd[i]);
@@ -134,31 +125,40 @@ impl SecondOrderFilter {
     }
 }
 
-/// Online identification of the link-side model (Ljung & Söderström 1983,
-/// recursive least squares; the regression of `flexjoint-ident`, paper
-/// eqs. 3–4, made causal):
+/// Online identification of the link-side model (the regression of
+/// `flexjoint-ident`, paper eqs. 3–4, made causal and free of
+/// accelerations):
 ///
 /// ```text
 /// τ_s = K (θ_m/N − q_m)                                      measured spring torque
-/// H[τ_s] ≈ Φ(q_f, q̇_f, q̈_f) x,    q_f, q̇_f, q̈_f = H[q_m, q̇_m, q̈_m]
-/// Φ_i = [ Y_B,i(q_f, q̇_f, q̈_f) | H[s(v_i)]  H[e^{−f4 |v_i|} s(v_i)]  H[v_i] ]   (joint i's friction columns)
-/// x = (β, f_11, f_12, f_13, …, f_n1, f_n2, f_n3)
+/// M q̈ + C q̇ + G = d/dt(M q̇) − Ṁ q̇ + C q̇ + G                  (momentum form)
+/// H[τ_s] = Φ x,   Φ_i = [ d/dt H[Y_p] + H[Y_c − Ẏ_p] | H[s(v_i)]  H[e^{−f4 |v_i|} s(v_i)]  H[v_i] ]_i
+/// Y_p β = M(q) q̇,   Y_c β = C(q, q̇) q̇ + G(q),   x = (β, f_11, f_12, f_13, …, f_n1, f_n2, f_n3)
 /// ```
 ///
 /// with `β` the base parameters of the model (inertia and gravity, Gautier
-/// & Khalil 1990), `f_i1, f_i2, f_i3` the Coulomb, stiction and viscous
+/// & Khalil 1990; `Y_p`, `Y_c` are base regressors, the first of the model
+/// without gravity), `f_i1, f_i2, f_i3` the Coulomb, stiction and viscous
 /// coefficients of eq. (2), the Stribeck exponent `f4` and the smoothing
 /// velocity of `s(v) = tanh(v/v_s)` fixed at the prior's, and `H` the
-/// filter of [`OnlineOptions::filter_hz`]; `v_i = (q_m,i(k) − q_m,i(k−1))/T`
-/// is the backward difference of the link encoder. The friction columns
-/// are computed at the full rate and filtered themselves (the parallel
-/// filter of Gautier 1997): the measured torque's Coulomb step at a
-/// velocity reversal is smoothed by `H`, and so is the column that explains
-/// it, whereas `s(q̇_f)` would switch sharply. The same filter on both sides
-/// makes the regression consistent up to the error of evaluating the
-/// nonlinear regressor at filtered signals, which is second order in the
-/// ratio of the motion's frequencies to `f_f` (a pure delay would commute
-/// exactly). No acceleration or velocity is measured.
+/// filter of [`OnlineOptions::filter_hz`] (Slotine & Li 1989 filter the
+/// torque the same way for composite adaptation). Every input of a period
+/// is taken at its midpoint `t_k − T/2`: `q = (q_m,k + q_m,k−1)/2`,
+/// `q̇ = (q_m,k − q_m,k−1)/T`, `τ_s` averaged likewise, and
+/// `Ẏ_p q̇ = (Y_p(q_k−½) − Y_p(q_k−3/2)) q̇ / T`. `d/dt H[Y_p]` is the
+/// filter's own derivative state, so no acceleration is measured or
+/// differentiated, and since every column and the torque pass through the
+/// same linear filter, the regression is exact for exact signals (no
+/// evaluation of the nonlinear regressor at filtered signals). Rows are
+/// used from 8 filter time constants on (the filters start at rest while
+/// the signals do not). Measured on data generated from a known model:
+/// the error along the excited subspace falls from 10 % to 8·10⁻⁶
+/// (`tests/online.rs`).
+///
+/// The friction columns are computed at the full rate and filtered
+/// themselves (the parallel filter of Gautier 1997), at the velocity
+/// given to [`OnlineIdentification::update`] (the reference's, for a
+/// tracking law: see there).
 ///
 /// Parameters are scaled, `x = D x̄`, `D = diag(max(|x₀,j|, floor_j))`, so
 /// the prior is `x̄ ~ N(x̄₀, ρ² I)` (`ρ` = [`OnlineOptions::prior_relative`]).
@@ -178,8 +178,9 @@ impl SecondOrderFilter {
 /// forgetting is kept for the excitation report
 /// ([`OnlineIdentification::excitation`]).
 ///
-/// Cost per sample: one regressor recursion, `n` rank-one updates and one
-/// Cholesky solve of a `p × p` matrix (`p = len(β) + 3n`); no allocation.
+/// Cost per sample: three regressor recursions, `n` rank-one updates and
+/// one Cholesky solve of a `p × p` matrix (`p = len(β) + 3n`); no
+/// allocation.
 #[derive(Debug, Clone)]
 pub struct OnlineIdentification {
     model: Model,
@@ -196,14 +197,21 @@ pub struct OnlineIdentification {
     info: DMatrix<f64>,
     phi: DVector<f64>,
     tau_s: DVector<f64>,
-    q_filter: SecondOrderFilter,
+    free: Model,
     tau_filter: SecondOrderFilter,
     column_filter: SecondOrderFilter,
     columns: DVector<f64>,
+    momentum_filter: SecondOrderFilter,
+    momentum: DVector<f64>,
+    rest_filter: SecondOrderFilter,
+    rest: DVector<f64>,
     q_prev: DVector<f64>,
-    qf: DVector<f64>,
-    qdf: DVector<f64>,
-    qddf: DVector<f64>,
+    tau_prev: DVector<f64>,
+    velocity_prev: DVector<f64>,
+    q_mid: DVector<f64>,
+    q_mid_prev: DVector<f64>,
+    v: DVector<f64>,
+    zero: DVector<f64>,
     x: DVector<f64>,
     samples: u64,
     started: bool,
@@ -271,6 +279,9 @@ impl OnlineIdentification {
         let rho2 = options.prior_relative * options.prior_relative;
         let omega = 2.0 * std::f64::consts::PI * options.filter_hz;
         let mut data = Data::new(&model);
+        // the model without gravity, for the momentum columns M(q) q̇
+        let mut free = model.clone();
+        free.set_gravity(nalgebra::Vector3::zeros());
         // size the regressor buffers now, not in the first update
         let z = DVector::zeros(n);
         base_regressor(&model, &mut data, &base, &z, &z, &z, &z)
@@ -290,14 +301,21 @@ impl OnlineIdentification {
             info: DMatrix::zeros(len, len),
             phi: DVector::zeros(len),
             tau_s: DVector::zeros(n),
-            q_filter: SecondOrderFilter::new(n, omega),
+            free,
             tau_filter: SecondOrderFilter::new(n, omega),
             column_filter: SecondOrderFilter::new(3 * n, omega),
             columns: DVector::zeros(3 * n),
+            momentum_filter: SecondOrderFilter::new(n * nb, omega),
+            momentum: DVector::zeros(n * nb),
+            rest_filter: SecondOrderFilter::new(n * nb, omega),
+            rest: DVector::zeros(n * nb),
             q_prev: DVector::zeros(n),
-            qf: DVector::zeros(n),
-            qdf: DVector::zeros(n),
-            qddf: DVector::zeros(n),
+            tau_prev: DVector::zeros(n),
+            velocity_prev: DVector::zeros(n),
+            q_mid: DVector::zeros(n),
+            q_mid_prev: DVector::zeros(n),
+            v: DVector::zeros(n),
+            zero: DVector::zeros(n),
             x: prior_x,
             samples: 0,
             started: false,
@@ -473,49 +491,103 @@ impl OnlineIdentification {
             self.tau_s[i] = j.spring(y.q[i], y.theta[i]);
         }
         if !self.started {
-            self.q_filter.reset_to(&y.q);
             self.tau_filter.reset_to(&self.tau_s);
             self.columns.fill(0.0);
             self.column_filter.reset_to(&self.columns);
+            self.momentum.fill(0.0);
+            self.momentum_filter.reset_to(&self.momentum);
+            self.rest.fill(0.0);
+            self.rest_filter.reset_to(&self.rest);
             self.q_prev.copy_from(&y.q);
+            self.tau_prev.copy_from(&self.tau_s);
+            self.q_mid.copy_from(&y.q);
+            if let Some(v) = velocity {
+                self.velocity_prev.copy_from(v);
+            }
             self.started = true;
             return Ok(());
         }
-        self.q_filter.discretise(dt);
-        self.tau_filter.discretise(dt);
-        self.column_filter.discretise(dt);
+        for f in [
+            &mut self.tau_filter,
+            &mut self.column_filter,
+            &mut self.momentum_filter,
+            &mut self.rest_filter,
+        ] {
+            f.discretise(dt);
+        }
+        // the inputs of this period, all at its midpoint t_k − T/2
+        self.q_mid_prev.copy_from(&self.q_mid);
+        for i in 0..n {
+            self.q_mid[i] = 0.5 * (y.q[i] + self.q_prev[i]);
+            self.v[i] = (y.q[i] - self.q_prev[i]) / dt;
+        }
         for (i, j) in self.joints.iter().enumerate() {
             // friction columns filtered like the torque (parallel filter):
             // consistent through reversals
-            let v = velocity.map_or((y.q[i] - self.q_prev[i]) / dt, |v| v[i]);
+            // at the period's midpoint, like every other input
+            let v = velocity.map_or(self.v[i], |v| 0.5 * (v[i] + self.velocity_prev[i]));
             let f = &j.friction;
             let s = f.smooth_sign(v);
             self.columns[3 * i] = s;
             self.columns[3 * i + 1] = (-f.stribeck * v.abs()).exp() * s;
             self.columns[3 * i + 2] = v;
         }
-        for i in 0..n {
-            self.qf[i] = self.q_filter.y[i];
-            self.qdf[i] = self.q_filter.yd[i];
-            // the held input makes ÿ a sawtooth (amplitude ~ ω² q̇ T) that
-            // jumps at t_k from its end value (input u_{k−1}) to its start
-            // value (input u_k): their mean is the smooth acceleration
-            self.qddf[i] = self
-                .q_filter
-                .acceleration(i, 0.5 * (self.q_prev[i] + y.q[i]));
-        }
         let nb = self.base.len();
-        let yb = base_regressor(
+        let fail =
+            |e: flexjoint_model::ModelError| Error::Invalid(format!("online identification: {e}"));
+        // momentum form: M q̈ + C q̇ + G = d/dt(M q̇) − Ṁ q̇ + C q̇ + G, so
+        // H[τ] = d/dt H[Y_p] + H[Y_c − Ẏ_p]: Y_p = M(q) q̇ (columns), Y_c = C(q, q̇) q̇ + G(q)
+        let yp = base_regressor(
+            &self.free,
+            &mut self.data,
+            &self.base,
+            &self.q_mid,
+            &self.zero,
+            &self.zero,
+            &self.v,
+        )
+        .map_err(fail)?;
+        for i in 0..n {
+            for c in 0..nb {
+                self.momentum[i * nb + c] = yp[(i, c)];
+            }
+        }
+        // Ẏ_p q̇ ≈ (M(q_k−½) − M(q_k−3/2)) q̇ / T
+        let yp_prev = base_regressor(
+            &self.free,
+            &mut self.data,
+            &self.base,
+            &self.q_mid_prev,
+            &self.zero,
+            &self.zero,
+            &self.v,
+        )
+        .map_err(fail)?;
+        for i in 0..n {
+            for c in 0..nb {
+                self.rest[i * nb + c] = -(self.momentum[i * nb + c] - yp_prev[(i, c)]) / dt;
+            }
+        }
+        let yc = base_regressor(
             &self.model,
             &mut self.data,
             &self.base,
-            &self.qf,
-            &self.qdf,
-            &self.qdf,
-            &self.qddf,
+            &self.q_mid,
+            &self.v,
+            &self.v,
+            &self.zero,
         )
-        .map_err(|e| Error::Invalid(format!("online identification: {e}")))?;
+        .map_err(fail)?;
+        for i in 0..n {
+            for c in 0..nb {
+                self.rest[i * nb + c] += yc[(i, c)];
+            }
+        }
         let len = self.xbar.len();
+        // the filters start at rest while the signals do not: their start
+        // transients differ between channels, so rows are used only once
+        // they have decayed (e^−8 after 8 time constants of the double pole)
+        let settled = self.samples as f64 * dt >= 8.0 / self.tau_filter.omega;
         let lambda = self.options.forgetting;
         let r0 = (1.0 - lambda) / (self.options.prior_relative * self.options.prior_relative);
         self.r *= lambda;
@@ -524,10 +596,11 @@ impl OnlineIdentification {
             self.r[(j, j)] += r0;
             self.b[j] += r0 * self.prior[j];
         }
-        for i in 0..n {
+        for i in (0..n).filter(|_| settled) {
             self.phi.fill(0.0);
             for c in 0..nb {
-                self.phi[c] = yb[(i, c)] * self.scale[c];
+                let k = i * nb + c;
+                self.phi[c] = (self.momentum_filter.yd[k] + self.rest_filter.y[k]) * self.scale[c];
             }
             let c = nb + 3 * i;
             for k in 0..3 {
@@ -547,13 +620,21 @@ impl OnlineIdentification {
             self.x[j] = self.xbar[j] * self.scale[j];
         }
         for i in 0..n {
-            self.q_filter.advance(i, y.q[i]);
-            self.tau_filter.advance(i, self.tau_s[i]);
+            self.tau_filter
+                .advance(i, 0.5 * (self.tau_s[i] + self.tau_prev[i]));
         }
         for k in 0..3 * n {
             self.column_filter.advance(k, self.columns[k]);
         }
+        for k in 0..n * nb {
+            self.momentum_filter.advance(k, self.momentum[k]);
+            self.rest_filter.advance(k, self.rest[k]);
+        }
         self.q_prev.copy_from(&y.q);
+        self.tau_prev.copy_from(&self.tau_s);
+        if let Some(v) = velocity {
+            self.velocity_prev.copy_from(v);
+        }
         self.samples += 1;
         Ok(())
     }

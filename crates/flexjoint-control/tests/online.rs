@@ -1,7 +1,7 @@
 //! The online identification recovers the model from consistent data: a
 //! smooth trajectory whose measured spring torque is exactly the link-side
 //! torque of the true model (`M q̈ + C q̇ + G + F = K (θ/N − q)`), with the
-//! estimator started from a model 10 % off, with a 10 Hz filter.
+//! estimator started from a model 10 % off (default 5 Hz filter).
 
 use std::path::Path;
 
@@ -25,14 +25,7 @@ fn online_identification_converges_on_consistent_data() {
         j.friction.viscous *= 1.1;
     }
     let n = truth.model.dof();
-    let mut id = OnlineIdentification::new(
-        &prior,
-        OnlineOptions {
-            filter_hz: 10.0,
-            ..OnlineOptions::new(n)
-        },
-    )
-    .unwrap();
+    let mut id = OnlineIdentification::new(&prior, OnlineOptions::new(n)).unwrap();
     let x_true = id.coordinates_of(&truth).unwrap();
     let x_prior = id.coordinates_of(&prior).unwrap();
     assert_eq!(id.estimate(), &x_prior);
@@ -75,12 +68,70 @@ fn online_identification_converges_on_consistent_data() {
         before > 0.05,
         "the prior is {before} off along the excitation"
     );
-    // measured 0.0998 -> 0.0045: what remains is the error of evaluating
-    // the nonlinear regressor at filtered signals (docs/controllers.md)
+    // measured 0.0998 -> 7.9e-6 (rounding and the finite-difference Ṁ q̇)
     assert!(
-        after < 0.1 * before && after < 0.01,
+        after < 1e-3 * before && after < 1e-4,
         "excited-subspace error {before} -> {after}"
     );
     let (_, rank) = id.excitation();
     assert!(rank >= id.base_len(), "rank {rank} of {}", x_true.len());
+}
+
+mod common;
+
+use common::{initial_on_reference, rcmm, rcmm_reference, run, Run};
+use flexjoint_control::{ExactGains, ExactOnline, ExactOnlineOptions, ExactOptions, ExactTracking};
+use proptest::prelude::*;
+
+/// The controller's model of the RCMM with every body's inertial
+/// parameters scaled by its own factor (a scaled body stays physically
+/// valid) and every friction coefficient by its own.
+fn wrong_model(truth: &Robot, body: &[f64], friction: &[f64]) -> Robot {
+    let mut r = truth.clone();
+    let mut pi = truth.model.inertial_parameters();
+    for (j, p) in pi.iter_mut().enumerate() {
+        *p *= body[j / 10];
+    }
+    r.model = truth.model.with_inertial_parameters(&pi).unwrap();
+    for (i, j) in r.joints.iter_mut().enumerate() {
+        j.friction.coulomb *= friction[3 * i];
+        j.friction.stiction *= friction[3 * i + 1];
+        j.friction.viscous *= friction[3 * i + 2];
+    }
+    r
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+
+    /// Inside the exact law's gain rule (the shipped poles, integral
+    /// action) and for model errors of ±20 % per body and per friction
+    /// coefficient, with exact state feedback on the RCMM: the
+    /// online-identified law stays bounded and its error over the last 2 s
+    /// of 20 s is at most half the exact law's on the same wrong model.
+    #[test]
+    fn exact_online_beats_exact_for_model_errors_within_twenty_percent(
+        body in proptest::collection::vec(0.8..1.2f64, 3),
+        friction in proptest::collection::vec(0.8..1.2f64, 9),
+    ) {
+        let truth = rcmm(1.0);
+        let model = wrong_model(&truth, &body, &friction);
+        let gains = || ExactGains::with_integral_from_omega(&DVector::from_vec(vec![40.0, 40.0, 60.0]));
+        let traj = rcmm_reference();
+        let x0 = initial_on_reference(&truth, &traj);
+        let cfg = Run { duration: 20.0, after: 6.0, ..Run::default() };
+        let mut exact = ExactTracking::new(&model, gains(), ExactOptions::default()).unwrap();
+        let e = run(&truth, &mut exact, &traj, &x0, &cfg)
+            .map_err(|e| TestCaseError::fail(format!("exact: {e}")))?;
+        let mut online = ExactOnline::new(&model, gains(), ExactOnlineOptions::new(3)).unwrap();
+        let o = run(&truth, &mut online, &traj, &x0, &cfg)
+            .map_err(|e| TestCaseError::fail(format!("exact_online: {e}")))?;
+        for i in 0..2 {
+            prop_assert!(o.max[i] < 0.05, "joint {i}: max error {:.3e}", o.max[i]);
+            prop_assert!(
+                o.late_max[i] < 0.5 * e.late_max[i],
+                "joint {i}: last 2 s exact {:.3e}, online {:.3e}", e.late_max[i], o.late_max[i]
+            );
+        }
+    }
 }
