@@ -142,6 +142,7 @@ impl ExactOnline {
     /// Maps the current estimate and commits the largest physically valid
     /// step toward it; returns the fraction committed (1: all of it).
     fn commit(&mut self) -> f64 {
+        self.ident.solve();
         let x = self.ident.estimate();
         self.map.map(x);
         let robot = self.exact.robot_mut();

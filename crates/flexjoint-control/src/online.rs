@@ -27,12 +27,15 @@ pub struct OnlineOptions {
     /// Standard deviation of the measured spring torque per joint, N·m (N):
     /// the rows of joint `i` are weighted by `1/σ_i²`.
     pub torque_std: DVector<f64>,
+    /// The estimate is solved for every this many samples (the
+    /// information is accumulated at every sample).
+    pub solve_every: u64,
 }
 
 impl OnlineOptions {
     /// Defaults for `dof` joints: a 5 Hz filter, 20 s of memory at 1 kHz
-    /// (`λ = 1 − 5·10⁻⁵`), a 30 % prior, floor 1 % and 0.01 N·m per
-    /// joint.
+    /// (`λ = 1 − 5·10⁻⁵`), a 30 % prior, floor 1 %, 0.01 N·m per joint and
+    /// a solve every 10 samples.
     #[must_use]
     pub fn new(dof: usize) -> Self {
         Self {
@@ -41,6 +44,7 @@ impl OnlineOptions {
             prior_relative: 0.3,
             floor: 0.01,
             torque_std: DVector::from_element(dof, 0.01),
+            solve_every: 10,
         }
     }
 
@@ -60,6 +64,13 @@ impl OnlineOptions {
         Error::check_positive("controller.prior_relative", self.prior_relative)?;
         Error::check_positive("controller.floor", self.floor)?;
         Error::check_len("controller.torque_std", dof, self.torque_std.len())?;
+        if self.solve_every == 0 {
+            return Err(Error::InvalidParameter {
+                name: "controller.solve_every".to_owned(),
+                value: 0.0,
+                reason: "must be at least one sample".to_owned(),
+            });
+        }
         for s in &self.torque_std {
             Error::check_positive("controller.torque_std", *s)?;
         }
@@ -178,8 +189,9 @@ impl SecondOrderFilter {
 /// forgetting is kept for the excitation report
 /// ([`OnlineIdentification::excitation`]).
 ///
-/// Cost per sample: three regressor recursions, `n` rank-one updates and
-/// one Cholesky solve of a `p × p` matrix (`p = len(β) + 3n`); no
+/// Cost per sample: three regressor recursions and `n` rank-one updates of
+/// a `p × p` matrix (`p = len(β) + 3n`), and every
+/// [`OnlineOptions::solve_every`] samples one Cholesky solve; no
 /// allocation.
 #[derive(Debug, Clone)]
 pub struct OnlineIdentification {
@@ -397,6 +409,19 @@ impl OnlineIdentification {
         Ok(x)
     }
 
+    /// Solves `R x̄ = b` for the estimate now (it is solved every
+    /// [`OnlineOptions::solve_every`] samples by [`OnlineIdentification::update`]).
+    pub fn solve(&mut self) {
+        self.chol.copy_from(&self.r);
+        if cholesky_in_place(&mut self.chol) {
+            self.xbar.copy_from(&self.b);
+            cholesky_substitute(&self.chol, self.xbar.as_mut_slice());
+        }
+        for j in 0..self.xbar.len() {
+            self.x[j] = self.xbar[j] * self.scale[j];
+        }
+    }
+
     /// Samples processed.
     #[must_use]
     pub fn samples(&self) -> u64 {
@@ -611,13 +636,8 @@ impl OnlineIdentification {
             self.b.axpy(w * self.tau_filter.y[i], &self.phi, 1.0);
             self.info.ger(w, &self.phi, &self.phi, 1.0);
         }
-        self.chol.copy_from(&self.r);
-        if cholesky_in_place(&mut self.chol) {
-            self.xbar.copy_from(&self.b);
-            cholesky_substitute(&self.chol, self.xbar.as_mut_slice());
-        }
-        for j in 0..len {
-            self.x[j] = self.xbar[j] * self.scale[j];
+        if self.samples % self.options.solve_every == 0 {
+            self.solve();
         }
         for i in 0..n {
             self.tau_filter
