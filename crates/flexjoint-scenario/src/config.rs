@@ -262,6 +262,15 @@ pub struct ActuatorConfig {
 /// scales the gravity vector of the controller's model (so G alone),
 /// `friction_percent` scales every friction coefficient. The plant keeps
 /// the true values.
+///
+/// `spread_percent = s` (default 0: none) adds random errors on top of
+/// these: every parameter is multiplied by its own factor drawn uniformly
+/// in `[1 − s/100, 1 + s/100)` from `seed` — per body the mass, each
+/// centre-of-mass coordinate and each principal moment of the rotational
+/// inertia about the centre of mass (principal axes kept), one factor on
+/// the gravity vector, and per joint the Coulomb, stiction and viscous
+/// friction coefficients ([`mismatched`](crate::mismatched) states the
+/// order of the draws).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Mismatch {
@@ -274,6 +283,13 @@ pub struct Mismatch {
     /// Friction error, %.
     #[serde(default)]
     pub friction_percent: f64,
+    /// Half-width of the random per-parameter errors, % (in `[0, 100)`).
+    #[serde(default)]
+    pub spread_percent: f64,
+    /// Seed of the random per-parameter errors (the same seed gives the
+    /// same model on every platform).
+    #[serde(default)]
+    pub seed: u64,
 }
 
 /// Metrics settings.
@@ -409,6 +425,14 @@ impl Scenario {
             if !(v.is_finite() && v > -100.0) {
                 return bad(k, v, "must be a finite percentage above -100");
             }
+        }
+        let spread = self.mismatch.spread_percent;
+        if !(spread.is_finite() && (0.0..100.0).contains(&spread)) {
+            return bad(
+                "mismatch.spread_percent",
+                spread,
+                "must be a finite percentage in [0, 100)",
+            );
         }
         if !(self.rapier.dt.is_finite() && self.rapier.dt > 0.0) {
             return bad(
