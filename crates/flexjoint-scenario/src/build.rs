@@ -723,7 +723,8 @@ mod tests {
                 let r = mismatched(&robot, &spread(s, seed)).expect("valid");
                 // the model is physically valid: every body passes the check
                 for (b, b0) in r.model.bodies().iter().zip(det.model.bodies()) {
-                    check_inertia(b.inertia.mass, &b.inertia.inertia_com()).expect("valid body");
+                    flexjoint_model::check_inertia(b.inertia.mass, &b.inertia.inertia_com())
+                        .expect("valid body");
                     assert!(near(b.inertia.mass / b0.inertia.mass));
                     let (c, c0) = (b.inertia.com(), b0.inertia.com());
                     for k in 0..3 {

@@ -23,6 +23,7 @@ mod kinds;
 mod online;
 mod per_joint;
 mod plots;
+mod robustness;
 mod run;
 mod stream;
 mod summary;
@@ -55,6 +56,11 @@ pub use online::OnlineMetrics;
 pub use per_joint::PerJoint;
 pub use plots::{
     plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series, MAX_PLOTTED_JOINTS,
+};
+pub use robustness::{
+    available_laws, quantile, robustness_markdown, robustness_overrides, robustness_study,
+    runs_csv, summarize, LawSummary, Outcome, SampleRun, Study, StudyLaw, StudySettings,
+    ROBUSTNESS_LAWS, ROBUSTNESS_MAX_ABS_Q, ROBUSTNESS_SPREAD_PERCENT,
 };
 pub use run::{run, run_recorded, run_recorded_until, summary, write_outputs, RunOutput};
 pub use stream::{run_streaming, run_to_folder, FolderRun, PLOT_POINTS};
