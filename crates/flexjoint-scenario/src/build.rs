@@ -89,12 +89,19 @@ fn expand(v: &PerJoint, key: &str, n: usize, source: &str) -> Result<DVector<f64
 /// `1 + inertia_percent/100`, gravity by `1 + gravity_percent/100` and
 /// every friction coefficient by `1 + friction_percent/100`; then, when
 /// `spread_percent = s > 0`, every parameter of that model multiplied by
-/// its own factor drawn uniformly in `[1 − s/100, 1 + s/100)`
-/// ([`RandomFactors::draw`]): per body the mass, each coordinate of the
-/// centre of mass and each principal moment of the rotational inertia
-/// about the centre of mass (the principal axes kept), the gravity vector
-/// by one factor, and per joint the Coulomb, stiction and viscous friction
-/// coefficients (the Stribeck decay and the smoothing velocity kept). With
+/// its own factor drawn uniformly in `[1 − s/100, 1 + s/100)`: per body the
+/// mass, each coordinate of the centre of mass and each principal moment
+/// of the rotational inertia about the centre of mass (the principal axes
+/// kept), the gravity vector by one factor, and per joint the Coulomb,
+/// stiction and viscous friction coefficients (the Stribeck decay and the
+/// smoothing velocity kept). The factors come from a [`SplitMix64`]
+/// generator seeded with `mismatch.seed`, drawn in this order: for each
+/// body in model order its mass, centre-of-mass x, y, z and three
+/// principal moments (in the order of the eigen-decomposition; the three
+/// moments drawn again, as a group, until the scaled moments satisfy the
+/// triangle inequality), then gravity, then for each joint Coulomb,
+/// stiction, viscous. As every factor multiplies, the random step commutes
+/// with the deterministic one up to rounding. With
 /// `spread_percent = 0` the random step is skipped and the model is the
 /// deterministic one exactly; a spread outside `[0, 100)` is refused.
 ///

@@ -508,7 +508,7 @@ mod tests {
              rms_q1,rms_q2,rms_d3,wall_time_s,message"
         );
         assert!(
-            lines[2].starts_with("pd,1,1,diverged,1,,,,"),
+            lines[2].starts_with("pd,1,1,diverged,1,1,0,,,,"),
             "{}",
             lines[2]
         );
