@@ -1,8 +1,9 @@
 //! Scenario files: a TOML description of a run (robot, plant, integrator,
 //! trajectory, controller, observer, sensors, actuator limits, model
 //! mismatch, metrics window), the components built from it, the run, and
-//! its outputs (trace.csv, summary.json, plots); and [`identify`], the
-//! identification of a scenario's robot from simulated or measured runs.
+//! its outputs (trace.csv, summary.json, plots); [`identify`], the
+//! identification of a scenario's robot from simulated or measured runs;
+//! and [`robustness_study`], the controllers over many random model errors.
 
 #![warn(missing_docs)]
 
