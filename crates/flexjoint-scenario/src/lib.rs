@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use flexjoint_core::escape_controls;
 use flexjoint_model::{ModelError, ValueError};
 
+mod adaptation;
 pub mod atomic;
 mod build;
 mod check;
@@ -30,10 +31,12 @@ mod stream;
 mod summary;
 mod trace;
 
+pub use adaptation::{Adaptation, ParameterLog, MAX_PARAMETER_ROWS};
 pub use build::{build, mismatched, model_observer, reset, Built};
 pub use check::{check, has_errors, hurwitz, Finding, Severity, MAX_LINEAR_DOF};
 pub use compare::{
     compare_controllers, compare_one, markdown, ComparisonRow, COMPARED_LAWS, STIFFNESS_SCALES,
+    UNCERTAINTY_LAWS, UNCERTAINTY_OVERRIDES,
 };
 pub use config::{
     ActuatorConfig, DisturbanceConfig, InitialState, MetricsConfig, Mismatch, RapierSettings,
@@ -47,11 +50,11 @@ pub use folder::{
 pub use identify::{identify, Identified};
 pub use kinds::{
     model_based, AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig,
-    ControllerKind, DifferenceConfig, EhgoConfig, EkfConfig, EstimateOffset, Estimation,
-    ExactConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig, NativePlantKind,
-    NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig, PlantContext, PlantKind,
-    ProjectionConfig, RapierPlantKind, Registry, Resolved, ResolvedController, ResolvedObserver,
-    ScenarioPlant, StateObserverResult,
+    ControllerKind, DifferenceConfig, EhgoConfig, EhgoLinkConfig, EkfConfig, EstimateOffset,
+    Estimation, ExactConfig, ExactOnlineConfig, GammaConfig, HgoConfig, HighGainConfig,
+    LuenbergerConfig, NativePlantKind, NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig,
+    PlantContext, PlantKind, ProjectionConfig, RapierPlantKind, Registry, Resolved,
+    ResolvedController, ResolvedObserver, ScenarioPlant, StateObserverResult,
 };
 pub use online::OnlineMetrics;
 pub use per_joint::PerJoint;
