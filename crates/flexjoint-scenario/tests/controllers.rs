@@ -98,16 +98,16 @@ fn the_online_identified_exact_law_beats_the_exact_law_on_the_same_wrong_model()
                     alpha = [3.0, 3.0, 1.0], beta = [6.0, 11.0, 6.0] }";
     let common = ["duration=20", "metrics.after_s=14", observer];
     let exact = run_file("exact.toml", &common);
-    let (s, d) = Scenario::from_file(
-        &path("exact_online.toml"),
-        &common.map(str::to_owned),
-    )
-    .unwrap();
+    let (s, d) =
+        Scenario::from_file(&path("exact_online.toml"), &common.map(str::to_owned)).unwrap();
     let mut b = build(s, &d, "exact_online.toml").unwrap();
     let online = run(&mut b, &mut |_| {}).unwrap();
     assert!(exact.error.is_none() && online.error.is_none());
     for j in 0..2 {
-        let (e, o) = (exact.metrics.tracking.rms[j], online.metrics.tracking.rms[j]);
+        let (e, o) = (
+            exact.metrics.tracking.rms[j],
+            online.metrics.tracking.rms[j],
+        );
         assert!(o < 0.5 * e, "joint {j}: exact {e}, online {o}");
     }
     // the estimate moved toward the truth along the excited directions
@@ -115,8 +115,14 @@ fn the_online_identified_exact_law_beats_the_exact_law_on_the_same_wrong_model()
     let ex = a.excited_error.as_ref().unwrap();
     let (first, last) = (ex[0], ex[ex.len() - 1]);
     assert!((first - 0.1).abs() < 1e-9, "{first}");
-    assert!(last < 0.5 * first, "excited-subspace error {first} -> {last}");
-    assert!(a.excited_rank.unwrap() < a.names.len(), "d3 is held: not every direction is excited");
+    assert!(
+        last < 0.5 * first,
+        "excited-subspace error {first} -> {last}"
+    );
+    assert!(
+        a.excited_rank.unwrap() < a.names.len(),
+        "d3 is held: not every direction is excited"
+    );
 }
 
 #[test]
@@ -124,10 +130,22 @@ fn bad_online_settings_name_the_key_and_value() {
     for (set, key, value) in [
         ("controller.memory=0.0005", "controller.memory", "0.0005"),
         ("controller.filter_hz=-1", "controller.filter_hz", "-1"),
-        ("controller.prior_relative=0", "controller.prior_relative", "0"),
-        ("controller.commit_period=0", "controller.commit_period", "0"),
+        (
+            "controller.prior_relative=0",
+            "controller.prior_relative",
+            "0",
+        ),
+        (
+            "controller.commit_period=0",
+            "controller.commit_period",
+            "0",
+        ),
         ("controller.warmup=-2", "controller.warmup", "-2"),
-        ("controller.torque_std=[0.01, 0.0, 0.01]", "controller.torque_std", "0"),
+        (
+            "controller.torque_std=[0.01, 0.0, 0.01]",
+            "controller.torque_std",
+            "0",
+        ),
     ] {
         let (s, d) = Scenario::from_file(&path("exact_online.toml"), &[set.to_owned()]).unwrap();
         let Err(e) = build(s, &d, "exact_online.toml") else {
