@@ -1,8 +1,9 @@
 //! Scenario files: a TOML description of a run (robot, plant, integrator,
 //! trajectory, controller, observer, sensors, actuator limits, model
 //! mismatch, metrics window), the components built from it, the run, and
-//! its outputs (trace.csv, summary.json, plots); and [`identify`], the
-//! identification of a scenario's robot from simulated or measured runs.
+//! its outputs (trace.csv, summary.json, plots); [`identify`], the
+//! identification of a scenario's robot from simulated or measured runs;
+//! and [`robustness_study`], the controllers over many random model errors.
 
 #![warn(missing_docs)]
 
@@ -24,6 +25,7 @@ mod kinds;
 mod online;
 mod per_joint;
 mod plots;
+mod robustness;
 mod run;
 mod stream;
 mod summary;
@@ -58,6 +60,11 @@ pub use online::OnlineMetrics;
 pub use per_joint::PerJoint;
 pub use plots::{
     plot_grid, plot_series, write_figure, write_plots, Panel, PlotError, Series, MAX_PLOTTED_JOINTS,
+};
+pub use robustness::{
+    available_laws, quantile, robustness_markdown, robustness_overrides, robustness_study,
+    runs_csv, summarize, LawSummary, Outcome, SampleRun, Study, StudyLaw, StudySettings,
+    ROBUSTNESS_LAWS, ROBUSTNESS_MAX_ABS_Q, ROBUSTNESS_SPREAD_PERCENT,
 };
 pub use run::{run, run_recorded, run_recorded_until, summary, write_outputs, RunOutput};
 pub use stream::{run_streaming, run_to_folder, FolderRun, PLOT_POINTS};
