@@ -296,12 +296,12 @@ fn configs() -> Vec<(&'static str, ResolvedObserver, bool)> {
             true,
         ),
         (
-            "EHGO-link, ε = 0.06, α = (6, 11, 6), β = (6, 11, 6)",
+            "EHGO-link, paper ε = 0.06, α = β = (6, 11, 6)",
             ResolvedObserver::observer("ehgo_link", ehgo_link(0.06, [6.0, 11.0, 6.0])),
             true,
         ),
         (
-            "EHGO-link, tuned (ε = 0.015, α = (3, 3, 1), β = (6, 11, 6))",
+            "EHGO-link, tuned (ε = 0.02, α = β = (6, 11, 6))",
             ResolvedObserver::observer("ehgo_link", EhgoLinkConfig::default()),
             true,
         ),

@@ -31,13 +31,13 @@ pub struct LinkExtendedGains {
 
 impl LinkExtendedGains {
     /// The gains tuned on the estimation experiment of docs/observers.md:
-    /// ε = 0.015 s, α = (3, 3, 1) (a triple link pole at −1/ε) and the
-    /// paper's β = (6, 11, 6).
+    /// ε = 0.02 s and the paper's motor polynomial for both channels,
+    /// α = β = (6, 11, 6), i.e. poles at −50, −100 and −150 1/s.
     #[must_use]
     pub fn tuned() -> Self {
         Self {
-            epsilon: vec![0.015],
-            alpha: vec![3.0, 3.0, 1.0],
+            epsilon: vec![0.02],
+            alpha: vec![6.0, 11.0, 6.0],
             beta: vec![6.0, 11.0, 6.0],
         }
     }
@@ -512,9 +512,9 @@ mod tests {
         let ctx = DesignContext::new(1e-3, &names, "observer");
         let ok = LinkExtendedHighGain::sampled_gain_conditions(
             "ehgo_link",
-            &[3.0, 3.0, 1.0],
             &[6.0, 11.0, 6.0],
-            &[0.015],
+            &[6.0, 11.0, 6.0],
+            &[0.02],
             &ctx,
         );
         assert_eq!(
@@ -530,7 +530,7 @@ mod tests {
         );
         let bad = LinkExtendedHighGain::sampled_gain_conditions(
             "ehgo_link",
-            &[3.0, 3.0, 1.0],
+            &[6.0, 11.0, 6.0],
             &[6.0, 11.0, 6.0],
             &[1e-3],
             &ctx,

@@ -91,6 +91,32 @@ fn estimation_experiment_is_bounded_and_the_ehgo_tracks_sigma() {
 }
 
 #[test]
+fn the_link_extended_ehgo_removes_the_velocity_bias_of_the_wrong_model() {
+    let out = run_file("observer_link.toml");
+    assert!(out.error.is_none(), "{:?}", out.error);
+    assert_eq!(out.trace.len(), 12_001);
+    let (lo1, hi1) = range(out.trace.column("q", 0).unwrap());
+    let (lo2, hi2) = range(out.trace.column("q", 1).unwrap());
+    assert!(lo1 > -1.5 && hi1 < 1.5 && lo2 > -1.04 && hi2 < 1.04);
+    let o = out.metrics.observer.as_ref().unwrap();
+    println!("observer_link.toml: {o:?}");
+    for j in 0..2 {
+        // with the same 10 %-wrong model as observer.toml, whose EHGO is
+        // biased by 0.07-0.10 rad/s, better than the backward differences
+        // of the 19-bit encoder (0.015 rad/s; docs/observers.md)
+        assert!(o.velocity_rms[j] < 0.01, "{:?}", o.velocity_rms);
+        assert!(o.position_rms[j] < 1e-4, "{:?}", o.position_rms);
+        let sigma = out.trace.column("sigma", j).unwrap();
+        let rms = (sigma.iter().map(|s| s * s).sum::<f64>() / sigma.len() as f64).sqrt();
+        assert!(
+            o.disturbance_rms[j] < 0.2 * rms,
+            "joint {j}: {:?} vs {rms}",
+            o.disturbance_rms
+        );
+    }
+}
+
+#[test]
 fn with_an_exact_model_the_ehgo_is_accurate() {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/rcmm/scenarios/observer.toml");
     let o: Vec<String> = [
