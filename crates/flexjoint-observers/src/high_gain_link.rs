@@ -121,14 +121,17 @@ impl Channel {
 /// ```
 ///
 /// (`M̂ δ̂` in the right-hand side is the linearly implicit Euler step of
-/// `q̈ = φ₁ + δ̂` with the friction at the new velocity), then the
-/// correction with the innovation of the predicted positions,
+/// `q̈ = φ₁ + δ̂` with the friction at the new velocity; it is solved as
+/// `Δ = T δ̂ + Δ'`, `(M̂ + T D) Δ' = T (K(x̂₃/N − x̂₁) − Ĉx̂₂ − Ĝ − F̂(x̂₂)) −
+/// T² D δ̂`, the same equation without the product `M̂ δ̂`, D being
+/// diagonal), then the correction with the innovation of the predicted
+/// positions,
 /// `e₁ = y₁ − x̂₁⁻`: `x̂₁ = x̂₁⁻ + T (α₁/ε) e₁`, `x̂₂ = x̂₂⁻ + T (α₂/ε²) e₁`,
 /// `δ̂ += T (α₃/ε³) e₁`, likewise for the motor channel and σ̂. For the
 /// chain of integrators this is exactly the sampled chain that
-/// [`crate::chain_spectral_radius`] analyses. One update costs one
-/// `mass_matrix_and_bias`, one `n × n` `LDLᵀ` solve and one product
-/// `M̂ δ̂`, and does not allocate.
+/// [`crate::chain_spectral_radius`] analyses. One update costs what an
+/// EHGO update costs, one `mass_matrix_and_bias` and one `n × n` `LDLᵀ`
+/// solve, plus a few operations per joint, and does not allocate.
 ///
 /// State layout ([`StateObserver`]): `(q̂ [n], q̂̇ [n], θ̂_e [m], θ̂̇_e [m],
 /// σ̂ [n], δ̂_e [m])`, `e` the `m` elastic joints. [`Observer::reset`] sets
@@ -167,8 +170,6 @@ pub struct LinkExtendedHighGain {
     est: Estimate,
     /// δ̂ per joint (zero for rigid joints), rad/s² or m/s².
     delta: Vec<f64>,
-    /// M̂ of the last prediction, for `link_disturbance_torque`.
-    mass: DMatrix<f64>,
     // workspace
     a: DMatrix<f64>,
     rhs: DVector<f64>,
@@ -210,7 +211,6 @@ impl LinkExtendedHighGain {
             motor,
             est: Estimate::zeros(n),
             delta: vec![0.0; n],
-            mass: DMatrix::zeros(n, n),
             a: DMatrix::zeros(n, n),
             rhs: DVector::zeros(n),
             reflected: vec![0.0; n],
@@ -250,8 +250,14 @@ impl LinkExtendedHighGain {
     /// cancel the link-side disturbance.
     pub fn link_disturbance_torque(&self, out: &mut [f64]) {
         let n = self.delta.len();
+        let m = self.data.mass_matrix();
+        let ready = m.nrows() == n && m.ncols() == n;
         for (i, o) in out.iter_mut().enumerate().take(n) {
-            *o = (0..n).map(|j| self.mass[(i, j)] * self.delta[j]).sum();
+            *o = if ready {
+                (0..n).map(|j| m[(i, j)] * self.delta[j]).sum()
+            } else {
+                0.0
+            };
         }
     }
 
@@ -317,11 +323,9 @@ impl LinkExtendedHighGain {
             return;
         }
         let n = self.robot.joints.len();
-        self.mass.copy_from(self.data.mass_matrix());
-        self.a.copy_from(&self.mass);
-        // plain slices in the per-joint loops (the matrices column-major)
+        self.a.copy_from(self.data.mass_matrix());
+        // plain slices in the per-joint loops (the matrix column-major)
         let bias = self.data.tau().as_slice();
-        let mass = self.mass.as_slice();
         let a = self.a.as_mut_slice();
         let rhs = self.rhs.as_mut_slice();
         let tau = tau.as_slice();
@@ -339,13 +343,7 @@ impl LinkExtendedHighGain {
             for (i, jp) in self.robot.joints.iter().enumerate() {
                 let v = qd[i];
                 let (f, slope) = force_and_slope(&jp.friction, v);
-                // (M̂ δ̂)_i: δ̂ is zero on rigid joints, where the reflected
-                // motor inertia of the diagonal would not multiply it anyway
-                let mut md = 0.0;
-                for (j, dj) in delta.iter().enumerate() {
-                    md += mass[i + j * n] * dj;
-                }
-                let mut r = md - bias[i] - f;
+                let mut r = -bias[i] - f;
                 let mut d = slope.max(0.0);
                 let ii = i + i * n;
                 if jp.is_elastic() {
@@ -363,7 +361,10 @@ impl LinkExtendedHighGain {
                     r -= jp.reflected_damping() * v;
                 }
                 a[ii] += h * d;
-                rhs[i] = h * r;
+                // Δ = T δ̂ + Δ': (M̂ + T D) Δ' = T r − T² D δ̂ (δ̂ is zero on
+                // rigid joints, so their reflected motor inertia on the
+                // diagonal does not multiply it)
+                rhs[i] = h * (r - h * d * delta[i]);
             }
         }
         if !ldlt_solve_in_place(&mut self.a, &mut self.rhs) {
@@ -381,7 +382,7 @@ impl LinkExtendedHighGain {
         // prediction of the positions with the new velocities, then the
         // correction with the innovation of the predicted positions
         for (i, jp) in self.robot.joints.iter().enumerate() {
-            let qd_pred = qd[i] + rhs[i];
+            let qd_pred = qd[i] + h * self.delta[i] + rhs[i];
             let q_pred = q[i] + h * qd_pred;
             let e1 = yq[i] - q_pred;
             let l = self.link[i];
