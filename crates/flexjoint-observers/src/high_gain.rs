@@ -41,12 +41,170 @@ impl HighGainGains {
     }
 }
 
-/// Per-joint correction gains of one channel: `c[k] = coeff_k / ε^k`.
+/// Per-joint correction gains of one channel: `c[k] = coeff_k / ε^k`
+/// (`c3 = 0` for a second-order channel).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct Channel {
-    c1: f64,
-    c2: f64,
-    c3: f64,
+pub(crate) struct Channel {
+    pub(crate) c1: f64,
+    pub(crate) c2: f64,
+    pub(crate) c3: f64,
+}
+
+impl Channel {
+    /// The gains of the polynomial coefficients `coeffs` (two or three)
+    /// at `ε = e`.
+    pub(crate) fn new(coeffs: &[f64], e: f64) -> Self {
+        Self {
+            c1: coeffs[0] / e,
+            c2: coeffs[1] / (e * e),
+            c3: coeffs.get(2).map_or(0.0, |c| c / (e * e * e)),
+        }
+    }
+}
+
+/// The state and workspace that the high-gain observers share, and their
+/// one-period update: the EHGO and HGO of [`HighGain`] and the
+/// link-extended [`crate::LinkExtendedHighGain`].
+#[derive(Debug, Clone)]
+pub(crate) struct HighGainCore {
+    pub(crate) robot: Robot,
+    pub(crate) data: Data,
+    pub(crate) link: Vec<Channel>,
+    pub(crate) motor: Vec<Channel>,
+    pub(crate) est: Estimate,
+    a: DMatrix<f64>,
+    rhs: DVector<f64>,
+    pub(crate) reflected: Vec<f64>,
+    motor_pred: Vec<f64>,
+}
+
+impl HighGainCore {
+    /// Zero estimate and sized workspace for `robot` with the channels.
+    pub(crate) fn new(robot: &Robot, link: Vec<Channel>, motor: Vec<Channel>) -> Self {
+        let n = robot.model.dof();
+        Self {
+            robot: robot.clone(),
+            data: Data::new(&robot.model),
+            link,
+            motor,
+            est: Estimate::zeros(n),
+            a: DMatrix::zeros(n, n),
+            rhs: DVector::zeros(n),
+            reflected: vec![0.0; n],
+            motor_pred: vec![0.0; n],
+        }
+    }
+
+    /// One update of the scheme documented on [`HighGain`]; with `delta`
+    /// (the link-extended observer) the link velocity is predicted with
+    /// `δ̂` as well, `Δ = T δ̂ + Δ'` with `(M̂ + T D) Δ' = T r − T² D δ̂`,
+    /// and `δ̂` is corrected with the link channel's third gain on elastic
+    /// joints. `extended`: whether σ̂ is estimated.
+    pub(crate) fn step(
+        &mut self,
+        y: &Measurement,
+        tau: &DVector<f64>,
+        h: f64,
+        extended: bool,
+        mut delta: Option<&mut [f64]>,
+    ) {
+        if mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.est.q, &self.est.qd)
+            .is_err()
+        {
+            return;
+        }
+        let n = self.robot.joints.len();
+        self.a.copy_from(self.data.mass_matrix());
+        // plain slices in the per-joint loops (the matrix column-major)
+        let bias = self.data.tau().as_slice();
+        let a = self.a.as_mut_slice();
+        let rhs = self.rhs.as_mut_slice();
+        let tau = tau.as_slice();
+        let est = &mut self.est;
+        {
+            let (q, qd, theta, thetad, sigma) = (
+                est.q.as_slice(),
+                est.qd.as_slice(),
+                est.theta.as_slice(),
+                est.thetad.as_slice(),
+                est.sigma.as_slice(),
+            );
+            // prediction of the velocities
+            for (i, jp) in self.robot.joints.iter().enumerate() {
+                let v = qd[i];
+                let (f, slope) = force_and_slope(&jp.friction, v);
+                let mut r = -bias[i] - f;
+                let mut d = slope.max(0.0);
+                let ii = i + i * n;
+                if jp.is_elastic() {
+                    let tk = jp.spring(q[i], theta[i]);
+                    r += tk;
+                    self.motor_pred[i] =
+                        jp.motor_velocity_step(thetad[i], tau[i] + sigma[i], tk, h);
+                    self.reflected[i] = jp.motor_inertia;
+                } else {
+                    a[ii] += jp.reflected_inertia();
+                    self.reflected[i] = a[ii] / jp.gear_ratio;
+                    r += jp.link_side_torque(tau[i] + sigma[i]);
+                    d += jp.reflected_damping();
+                    // the damping is implicit: its explicit part is −D v, added back below
+                    r -= jp.reflected_damping() * v;
+                }
+                a[ii] += h * d;
+                rhs[i] = match delta.as_deref() {
+                    // δ̂ is zero on rigid joints, so their reflected motor
+                    // inertia on the diagonal does not multiply it
+                    Some(dl) => h * (r - h * d * dl[i]),
+                    None => h * r,
+                };
+            }
+        }
+        if !ldlt_solve_in_place(&mut self.a, &mut self.rhs) {
+            return;
+        }
+        let rhs = self.rhs.as_slice();
+        let (yq, ytheta) = (y.q.as_slice(), y.theta.as_slice());
+        let (q, qd, theta, thetad, sigma) = (
+            est.q.as_mut_slice(),
+            est.qd.as_mut_slice(),
+            est.theta.as_mut_slice(),
+            est.thetad.as_mut_slice(),
+            est.sigma.as_mut_slice(),
+        );
+        // prediction of the positions with the new velocities, then the
+        // correction with the innovation of the predicted positions
+        for (i, jp) in self.robot.joints.iter().enumerate() {
+            let qd_pred = match delta.as_deref() {
+                Some(dl) => qd[i] + h * dl[i] + rhs[i],
+                None => qd[i] + rhs[i],
+            };
+            let q_pred = q[i] + h * qd_pred;
+            let e1 = yq[i] - q_pred;
+            let l = self.link[i];
+            q[i] = q_pred + h * l.c1 * e1;
+            qd[i] = qd_pred + h * l.c2 * e1;
+            if jp.is_elastic() {
+                if let Some(dl) = delta.as_deref_mut() {
+                    dl[i] += h * l.c3 * e1;
+                }
+                let thd_pred = self.motor_pred[i];
+                let th_pred = theta[i] + h * thd_pred;
+                let e3 = ytheta[i] - th_pred;
+                let c = self.motor[i];
+                theta[i] = th_pred + h * c.c1 * e3;
+                thetad[i] = thd_pred + h * c.c2 * e3;
+                if extended {
+                    sigma[i] += h * c.c3 * self.reflected[i] * e3;
+                }
+            } else {
+                if extended {
+                    sigma[i] += h * l.c3 * self.reflected[i] * e1;
+                }
+                theta[i] = jp.motor_side(q[i]);
+                thetad[i] = jp.motor_side(qd[i]);
+            }
+        }
+    }
 }
 
 /// Extended high-gain observer (EHGO, paper eq. 6) or plain high-gain
@@ -110,20 +268,11 @@ struct Channel {
 /// ```
 #[derive(Debug, Clone)]
 pub struct HighGain {
-    robot: Robot,
-    data: Data,
+    core: HighGainCore,
     layout: Layout,
     extended: bool,
     gains: HighGainGains,
     epsilon: Vec<f64>,
-    link: Vec<Channel>,
-    motor: Vec<Channel>,
-    est: Estimate,
-    // workspace
-    a: DMatrix<f64>,
-    rhs: DVector<f64>,
-    reflected: Vec<f64>,
-    motor_pred: Vec<f64>,
 }
 
 impl HighGain {
@@ -159,41 +308,26 @@ impl HighGain {
         let mut motor = Vec::with_capacity(n);
         for (i, j) in joints.iter().enumerate() {
             let e = epsilon[i];
-            if j.is_elastic() || !extended {
-                link.push(Channel {
-                    c1: a[0] / e,
-                    c2: a[1] / (e * e),
-                    c3: 0.0,
-                });
-            } else {
-                // rigid joint of an EHGO: the link channel is the extended one
-                link.push(Channel {
-                    c1: b[0] / e,
-                    c2: b[1] / (e * e),
-                    c3: b3 / (e * e * e),
-                });
-            }
-            motor.push(Channel {
+            let motor_channel = Channel {
                 c1: b[0] / e,
                 c2: b[1] / (e * e),
                 c3: b3 / (e * e * e),
-            });
+            };
+            if j.is_elastic() || !extended {
+                link.push(Channel::new(&a[..2], e));
+            } else {
+                // rigid joint of an EHGO: the link channel is the extended one
+                link.push(motor_channel);
+            }
+            motor.push(motor_channel);
         }
         let layout = Layout::new(joints);
         Ok(Self {
-            data: Data::new(model),
-            robot: robot.clone(),
+            core: HighGainCore::new(robot, link, motor),
             layout,
             extended,
             gains: gains.clone(),
             epsilon,
-            link,
-            motor,
-            est: Estimate::zeros(n),
-            a: DMatrix::zeros(n, n),
-            rhs: DVector::zeros(n),
-            reflected: vec![0.0; n],
-            motor_pred: vec![0.0; n],
         })
     }
 
@@ -218,7 +352,7 @@ impl HighGain {
     /// The observer's view of the robot.
     #[must_use]
     pub fn robot(&self) -> &Robot {
-        &self.robot
+        &self.core.robot
     }
 
     /// Continuous-time poles of the correction channels of joint `i`
@@ -231,7 +365,7 @@ impl HighGain {
         i: usize,
     ) -> (Vec<nalgebra::Complex<f64>>, Vec<nalgebra::Complex<f64>>) {
         let e = self.epsilon[i];
-        let rigid_ext = self.extended && !self.robot.joints[i].is_elastic();
+        let rigid_ext = self.extended && !self.core.robot.joints[i].is_elastic();
         let link_poly = if rigid_ext {
             &self.gains.beta
         } else {
@@ -243,7 +377,7 @@ impl HighGain {
                 .map(|z| z / e)
                 .collect()
         };
-        let motor = if self.robot.joints[i].is_elastic() {
+        let motor = if self.core.robot.joints[i].is_elastic() {
             scale(&self.gains.beta)
         } else {
             Vec::new()
@@ -261,13 +395,13 @@ impl HighGain {
     /// Returns `(k_link, k_motor)` (`k_motor = 0` for a rigid joint).
     #[must_use]
     pub fn peaking_constants(&self, i: usize) -> (f64, f64) {
-        let rigid_ext = self.extended && !self.robot.joints[i].is_elastic();
+        let rigid_ext = self.extended && !self.core.robot.joints[i].is_elastic();
         let link = if rigid_ext {
             &self.gains.beta
         } else {
             &self.gains.alpha
         };
-        let motor = if self.robot.joints[i].is_elastic() {
+        let motor = if self.core.robot.joints[i].is_elastic() {
             sup_exp_norm(&self.gains.beta)
         } else {
             0.0
@@ -277,91 +411,7 @@ impl HighGain {
 
     /// One update; see the type's documentation for the scheme.
     fn step(&mut self, y: &Measurement, tau: &DVector<f64>, h: f64) {
-        if mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.est.q, &self.est.qd)
-            .is_err()
-        {
-            return;
-        }
-        let n = self.robot.joints.len();
-        self.a.copy_from(self.data.mass_matrix());
-        // plain slices in the per-joint loops (the matrix column-major)
-        let bias = self.data.tau().as_slice();
-        let a = self.a.as_mut_slice();
-        let rhs = self.rhs.as_mut_slice();
-        let tau = tau.as_slice();
-        let est = &mut self.est;
-        {
-            let (q, qd, theta, thetad, sigma) = (
-                est.q.as_slice(),
-                est.qd.as_slice(),
-                est.theta.as_slice(),
-                est.thetad.as_slice(),
-                est.sigma.as_slice(),
-            );
-            // prediction of the velocities
-            for (i, jp) in self.robot.joints.iter().enumerate() {
-                let v = qd[i];
-                let (f, slope) = force_and_slope(&jp.friction, v);
-                let mut r = -bias[i] - f;
-                let mut d = slope.max(0.0);
-                let ii = i + i * n;
-                if jp.is_elastic() {
-                    let tk = jp.spring(q[i], theta[i]);
-                    r += tk;
-                    self.motor_pred[i] =
-                        jp.motor_velocity_step(thetad[i], tau[i] + sigma[i], tk, h);
-                    self.reflected[i] = jp.motor_inertia;
-                } else {
-                    a[ii] += jp.reflected_inertia();
-                    self.reflected[i] = a[ii] / jp.gear_ratio;
-                    r += jp.link_side_torque(tau[i] + sigma[i]);
-                    d += jp.reflected_damping();
-                    // the damping is implicit: its explicit part is −D v, added back below
-                    r -= jp.reflected_damping() * v;
-                }
-                a[ii] += h * d;
-                rhs[i] = h * r;
-            }
-        }
-        if !ldlt_solve_in_place(&mut self.a, &mut self.rhs) {
-            return;
-        }
-        let rhs = self.rhs.as_slice();
-        let (yq, ytheta) = (y.q.as_slice(), y.theta.as_slice());
-        let (q, qd, theta, thetad, sigma) = (
-            est.q.as_mut_slice(),
-            est.qd.as_mut_slice(),
-            est.theta.as_mut_slice(),
-            est.thetad.as_mut_slice(),
-            est.sigma.as_mut_slice(),
-        );
-        // prediction of the positions with the new velocities, then the
-        // correction with the innovation of the predicted positions
-        for (i, jp) in self.robot.joints.iter().enumerate() {
-            let qd_pred = qd[i] + rhs[i];
-            let q_pred = q[i] + h * qd_pred;
-            let e1 = yq[i] - q_pred;
-            let l = self.link[i];
-            q[i] = q_pred + h * l.c1 * e1;
-            qd[i] = qd_pred + h * l.c2 * e1;
-            if jp.is_elastic() {
-                let thd_pred = self.motor_pred[i];
-                let th_pred = theta[i] + h * thd_pred;
-                let e3 = ytheta[i] - th_pred;
-                let c = self.motor[i];
-                theta[i] = th_pred + h * c.c1 * e3;
-                thetad[i] = thd_pred + h * c.c2 * e3;
-                if self.extended {
-                    sigma[i] += h * c.c3 * self.reflected[i] * e3;
-                }
-            } else {
-                if self.extended {
-                    sigma[i] += h * l.c3 * self.reflected[i] * e1;
-                }
-                theta[i] = jp.motor_side(q[i]);
-                thetad[i] = jp.motor_side(qd[i]);
-            }
-        }
+        self.core.step(y, tau, h, self.extended, None);
     }
 }
 
@@ -442,16 +492,16 @@ impl Observer for HighGain {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        for (i, jp) in self.robot.joints.iter().enumerate() {
-            self.est.q[i] = y.q[i];
-            self.est.qd[i] = 0.0;
-            self.est.theta[i] = if jp.is_elastic() {
+        for (i, jp) in self.core.robot.joints.iter().enumerate() {
+            self.core.est.q[i] = y.q[i];
+            self.core.est.qd[i] = 0.0;
+            self.core.est.theta[i] = if jp.is_elastic() {
                 y.theta[i]
             } else {
                 jp.motor_side(y.q[i])
             };
-            self.est.thetad[i] = 0.0;
-            self.est.sigma[i] = 0.0;
+            self.core.est.thetad[i] = 0.0;
+            self.core.est.sigma[i] = 0.0;
         }
     }
 
@@ -460,7 +510,7 @@ impl Observer for HighGain {
     }
 
     fn estimate(&self) -> &Estimate {
-        &self.est
+        &self.core.est
     }
 }
 
@@ -470,25 +520,31 @@ impl StateObserver for HighGain {
     }
 
     fn state(&self, out: &mut [f64]) {
-        self.layout.pack(&self.est, out);
+        self.layout.pack(&self.core.est, out);
         if self.extended {
             let d = self.layout.dim();
             for i in 0..self.layout.dof() {
-                out[d + i] = self.est.sigma[i];
+                out[d + i] = self.core.est.sigma[i];
             }
         }
     }
 
     fn set_state(&mut self, x: &[f64]) {
-        let ratio: Vec<f64> = self.robot.joints.iter().map(|j| j.gear_ratio).collect();
-        self.layout.unpack(x, &ratio, &mut self.est);
+        let ratio: Vec<f64> = self
+            .core
+            .robot
+            .joints
+            .iter()
+            .map(|j| j.gear_ratio)
+            .collect();
+        self.layout.unpack(x, &ratio, &mut self.core.est);
         if self.extended {
             let d = self.layout.dim();
             for i in 0..self.layout.dof() {
-                self.est.sigma[i] = x[d + i];
+                self.core.est.sigma[i] = x[d + i];
             }
         } else {
-            self.est.sigma.fill(0.0);
+            self.core.est.sigma.fill(0.0);
         }
     }
 

@@ -4,13 +4,12 @@
 
 use flexjoint_analysis::{DesignConditions, DesignContext, Finding};
 use flexjoint_core::{Error, Estimate, Measurement, Observer};
-use flexjoint_model::{mass_matrix_and_bias, Data, Robot};
-use nalgebra::{Complex, DMatrix, DVector};
+use flexjoint_model::Robot;
+use nalgebra::{Complex, DVector};
 
 use crate::flex::Layout;
 use crate::gains::{check_epsilon, check_hurwitz};
-use crate::high_gain::{force_and_slope, sampled_conditions, sup_exp_norm};
-use crate::linalg::ldlt_solve_in_place;
+use crate::high_gain::{sampled_conditions, sup_exp_norm, Channel, HighGainCore};
 use crate::state::StateObserver;
 
 /// Gains of [`LinkExtendedHighGain`]: `ε` (one value for every joint, or
@@ -39,25 +38,6 @@ impl LinkExtendedGains {
             epsilon: vec![0.02],
             alpha: vec![6.0, 11.0, 6.0],
             beta: vec![6.0, 11.0, 6.0],
-        }
-    }
-}
-
-/// Per-joint correction gains of one third-order channel:
-/// `cₖ = coeffₖ / εᵏ`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct Channel {
-    c1: f64,
-    c2: f64,
-    c3: f64,
-}
-
-impl Channel {
-    fn new(coeffs: &[f64], e: f64) -> Self {
-        Self {
-            c1: coeffs[0] / e,
-            c2: coeffs[1] / (e * e),
-            c3: coeffs[2] / (e * e * e),
         }
     }
 }
@@ -160,21 +140,12 @@ impl Channel {
 /// ```
 #[derive(Debug, Clone)]
 pub struct LinkExtendedHighGain {
-    robot: Robot,
-    data: Data,
+    core: HighGainCore,
     layout: Layout,
     gains: LinkExtendedGains,
     epsilon: Vec<f64>,
-    link: Vec<Channel>,
-    motor: Vec<Channel>,
-    est: Estimate,
     /// δ̂ per joint (zero for rigid joints), rad/s² or m/s².
     delta: Vec<f64>,
-    // workspace
-    a: DMatrix<f64>,
-    rhs: DVector<f64>,
-    reflected: Vec<f64>,
-    motor_pred: Vec<f64>,
 }
 
 impl LinkExtendedHighGain {
@@ -202,19 +173,11 @@ impl LinkExtendedHighGain {
             .map(|e| Channel::new(&gains.beta, *e))
             .collect();
         Ok(Self {
-            data: Data::new(model),
-            robot: robot.clone(),
+            core: HighGainCore::new(robot, link, motor),
             layout: Layout::new(joints),
             gains: gains.clone(),
             epsilon,
-            link,
-            motor,
-            est: Estimate::zeros(n),
             delta: vec![0.0; n],
-            a: DMatrix::zeros(n, n),
-            rhs: DVector::zeros(n),
-            reflected: vec![0.0; n],
-            motor_pred: vec![0.0; n],
         })
     }
 
@@ -233,7 +196,7 @@ impl LinkExtendedHighGain {
     /// The observer's view of the robot.
     #[must_use]
     pub fn robot(&self) -> &Robot {
-        &self.robot
+        &self.core.robot
     }
 
     /// The link-side disturbance estimate δ̂ per joint, as an acceleration
@@ -250,7 +213,7 @@ impl LinkExtendedHighGain {
     /// cancel the link-side disturbance.
     pub fn link_disturbance_torque(&self, out: &mut [f64]) {
         let n = self.delta.len();
-        let m = self.data.mass_matrix();
+        let m = self.core.data.mass_matrix();
         let ready = m.nrows() == n && m.ncols() == n;
         for (i, o) in out.iter_mut().enumerate().take(n) {
             *o = if ready {
@@ -273,7 +236,7 @@ impl LinkExtendedHighGain {
                 .map(|z| z / e)
                 .collect()
         };
-        let motor = if self.robot.joints[i].is_elastic() {
+        let motor = if self.core.robot.joints[i].is_elastic() {
             scale(&self.gains.beta)
         } else {
             Vec::new()
@@ -288,7 +251,7 @@ impl LinkExtendedHighGain {
     /// `i` (`k_motor = 0` for a rigid joint).
     #[must_use]
     pub fn peaking_constants(&self, i: usize) -> (f64, f64) {
-        let motor = if self.robot.joints[i].is_elastic() {
+        let motor = if self.core.robot.joints[i].is_elastic() {
             sup_exp_norm(&self.gains.beta)
         } else {
             0.0
@@ -317,92 +280,7 @@ impl LinkExtendedHighGain {
 
     /// One update; see the type's documentation for the scheme.
     fn step(&mut self, y: &Measurement, tau: &DVector<f64>, h: f64) {
-        if mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.est.q, &self.est.qd)
-            .is_err()
-        {
-            return;
-        }
-        let n = self.robot.joints.len();
-        self.a.copy_from(self.data.mass_matrix());
-        // plain slices in the per-joint loops (the matrix column-major)
-        let bias = self.data.tau().as_slice();
-        let a = self.a.as_mut_slice();
-        let rhs = self.rhs.as_mut_slice();
-        let tau = tau.as_slice();
-        let delta = self.delta.as_slice();
-        let est = &mut self.est;
-        {
-            let (q, qd, theta, thetad, sigma) = (
-                est.q.as_slice(),
-                est.qd.as_slice(),
-                est.theta.as_slice(),
-                est.thetad.as_slice(),
-                est.sigma.as_slice(),
-            );
-            // prediction of the velocities
-            for (i, jp) in self.robot.joints.iter().enumerate() {
-                let v = qd[i];
-                let (f, slope) = force_and_slope(&jp.friction, v);
-                let mut r = -bias[i] - f;
-                let mut d = slope.max(0.0);
-                let ii = i + i * n;
-                if jp.is_elastic() {
-                    let tk = jp.spring(q[i], theta[i]);
-                    r += tk;
-                    self.motor_pred[i] =
-                        jp.motor_velocity_step(thetad[i], tau[i] + sigma[i], tk, h);
-                    self.reflected[i] = jp.motor_inertia;
-                } else {
-                    a[ii] += jp.reflected_inertia();
-                    self.reflected[i] = a[ii] / jp.gear_ratio;
-                    r += jp.link_side_torque(tau[i] + sigma[i]);
-                    d += jp.reflected_damping();
-                    // the damping is implicit: its explicit part is −D v
-                    r -= jp.reflected_damping() * v;
-                }
-                a[ii] += h * d;
-                // Δ = T δ̂ + Δ': (M̂ + T D) Δ' = T r − T² D δ̂ (δ̂ is zero on
-                // rigid joints, so their reflected motor inertia on the
-                // diagonal does not multiply it)
-                rhs[i] = h * (r - h * d * delta[i]);
-            }
-        }
-        if !ldlt_solve_in_place(&mut self.a, &mut self.rhs) {
-            return;
-        }
-        let rhs = self.rhs.as_slice();
-        let (yq, ytheta) = (y.q.as_slice(), y.theta.as_slice());
-        let (q, qd, theta, thetad, sigma) = (
-            est.q.as_mut_slice(),
-            est.qd.as_mut_slice(),
-            est.theta.as_mut_slice(),
-            est.thetad.as_mut_slice(),
-            est.sigma.as_mut_slice(),
-        );
-        // prediction of the positions with the new velocities, then the
-        // correction with the innovation of the predicted positions
-        for (i, jp) in self.robot.joints.iter().enumerate() {
-            let qd_pred = qd[i] + h * self.delta[i] + rhs[i];
-            let q_pred = q[i] + h * qd_pred;
-            let e1 = yq[i] - q_pred;
-            let l = self.link[i];
-            q[i] = q_pred + h * l.c1 * e1;
-            qd[i] = qd_pred + h * l.c2 * e1;
-            if jp.is_elastic() {
-                self.delta[i] += h * l.c3 * e1;
-                let thd_pred = self.motor_pred[i];
-                let th_pred = theta[i] + h * thd_pred;
-                let e3 = ytheta[i] - th_pred;
-                let c = self.motor[i];
-                theta[i] = th_pred + h * c.c1 * e3;
-                thetad[i] = thd_pred + h * c.c2 * e3;
-                sigma[i] += h * c.c3 * self.reflected[i] * e3;
-            } else {
-                sigma[i] += h * l.c3 * self.reflected[i] * e1;
-                theta[i] = jp.motor_side(q[i]);
-                thetad[i] = jp.motor_side(qd[i]);
-            }
-        }
+        self.core.step(y, tau, h, true, Some(&mut self.delta));
     }
 }
 
@@ -412,16 +290,16 @@ impl Observer for LinkExtendedHighGain {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        for (i, jp) in self.robot.joints.iter().enumerate() {
-            self.est.q[i] = y.q[i];
-            self.est.qd[i] = 0.0;
-            self.est.theta[i] = if jp.is_elastic() {
+        for (i, jp) in self.core.robot.joints.iter().enumerate() {
+            self.core.est.q[i] = y.q[i];
+            self.core.est.qd[i] = 0.0;
+            self.core.est.theta[i] = if jp.is_elastic() {
                 y.theta[i]
             } else {
                 jp.motor_side(y.q[i])
             };
-            self.est.thetad[i] = 0.0;
-            self.est.sigma[i] = 0.0;
+            self.core.est.thetad[i] = 0.0;
+            self.core.est.sigma[i] = 0.0;
         }
         self.delta.fill(0.0);
     }
@@ -431,7 +309,7 @@ impl Observer for LinkExtendedHighGain {
     }
 
     fn estimate(&self) -> &Estimate {
-        &self.est
+        &self.core.est
     }
 }
 
@@ -441,10 +319,10 @@ impl StateObserver for LinkExtendedHighGain {
     }
 
     fn state(&self, out: &mut [f64]) {
-        self.layout.pack(&self.est, out);
+        self.layout.pack(&self.core.est, out);
         let (d, n) = (self.layout.dim(), self.layout.dof());
         for i in 0..n {
-            out[d + i] = self.est.sigma[i];
+            out[d + i] = self.core.est.sigma[i];
         }
         for (s, &i) in self.layout.elastic_joints().iter().enumerate() {
             out[d + n + s] = self.delta[i];
@@ -452,11 +330,17 @@ impl StateObserver for LinkExtendedHighGain {
     }
 
     fn set_state(&mut self, x: &[f64]) {
-        let ratio: Vec<f64> = self.robot.joints.iter().map(|j| j.gear_ratio).collect();
-        self.layout.unpack(x, &ratio, &mut self.est);
+        let ratio: Vec<f64> = self
+            .core
+            .robot
+            .joints
+            .iter()
+            .map(|j| j.gear_ratio)
+            .collect();
+        self.layout.unpack(x, &ratio, &mut self.core.est);
         let (d, n) = (self.layout.dim(), self.layout.dof());
         for i in 0..n {
-            self.est.sigma[i] = x[d + i];
+            self.core.est.sigma[i] = x[d + i];
         }
         self.delta.fill(0.0);
         for (s, &i) in self.layout.elastic_joints().iter().enumerate() {
