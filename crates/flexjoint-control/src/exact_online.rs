@@ -57,11 +57,13 @@ impl ExactOnlineOptions {
 ///
 /// Between commits the law is exactly [`ExactTracking`] (its stability
 /// conditions and gain rule apply to the committed model's error, which
-/// shrinks as the estimate converges); the estimator does not feed back
-/// into the estimation (the regressor uses the encoders, not the control),
-/// so its convergence depends only on the excitation of the trajectory.
-/// Cost per step: the exact law plus one regressor recursion and `n`
-/// rank-one updates of the `p × p` covariance; no allocation.
+/// shrinks as the estimate converges); the control torque does not enter
+/// the estimation (the regressor uses the encoders and the reference), so
+/// the estimate's convergence depends on the excitation of the motion, not
+/// on the law. Cost per step: the exact law plus the estimator's update
+/// ([`OnlineIdentification`]: three regressor recursions, `n` rank-one
+/// updates of the `p × p` information matrix, a solve every few samples);
+/// no allocation.
 #[derive(Debug, Clone)]
 pub struct ExactOnline {
     exact: ExactTracking,

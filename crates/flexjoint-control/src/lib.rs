@@ -7,7 +7,7 @@
 //! | [`PdGravity`] | motor-side PD with gravity compensation, set-point and tracking | Tomei 1991 |
 //! | [`SingularPerturbation`] | composite control: rigid-model computed torque + fast deflection-rate damping, optional integral-manifold correction | Spong, Khorasani & Kokotovic 1987 |
 //! | [`ExactTracking`] | exact tracking by static feedback linearisation of the flexible model | Spong 1987 |
-//! | [`ExactOnline`] | indirect adaptive exact tracking: [`ExactTracking`] on a model identified online by recursive least squares ([`OnlineIdentification`]) | Spong 1987; Ljung & Söderström 1983 |
+//! | [`ExactOnline`] | indirect adaptive exact tracking: [`ExactTracking`] on a model identified online by least squares with forgetting toward the prior ([`OnlineIdentification`]) | Spong 1987; Slotine & Li 1989; Kulhavý & Zarrop 1993 |
 //! | [`TorqueProfile`] | open-loop motor torque `τ(t)`, for excitation and observer experiments | |
 //!
 //! Every controller is built from the controller's view of the robot (a

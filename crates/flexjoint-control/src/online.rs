@@ -490,7 +490,8 @@ impl OnlineIdentification {
     /// `velocity` the link velocity at which the friction columns are
     /// evaluated (the reference's `q̇_d` for a tracking controller that
     /// feeds `F(q̇_d)` forward, or `None` for the backward difference of the
-    /// link encoder): filters, regressor rows, update and solve. The first
+    /// link encoder): filters, regressor rows and the information update (a
+    /// solve every [`OnlineOptions::solve_every`] samples). The first
     /// sample only starts the filters.
     ///
     /// The encoder noise enters the measured torque `K (θ_m/N − q_m)`, so a

@@ -15,8 +15,8 @@ use crate::ScenarioError;
 
 /// `[controller] kind = "exact_online"`: the exact law
 /// (`kind = "exact"`, same gain keys) on a model whose base inertial
-/// parameters and friction are identified online by recursive least
-/// squares from the encoders (docs/controllers.md, "Adaptation under
+/// parameters and friction are identified online by least squares from
+/// the encoders (docs/controllers.md, "Adaptation under
 /// model uncertainty").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -57,7 +57,7 @@ pub struct ExactOnlineConfig {
     /// Corner frequency of the identification filter, Hz (default 5).
     #[serde(default = "filter_hz")]
     pub filter_hz: f64,
-    /// Memory of the recursive least squares, s: forgetting factor
+    /// Memory of the least squares, s: forgetting factor
     /// `λ = 1 − T/memory` per control period T (default 20 s).
     #[serde(default = "memory")]
     pub memory: f64,
