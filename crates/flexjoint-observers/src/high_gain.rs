@@ -95,6 +95,29 @@ impl HighGainCore {
         }
     }
 
+    /// The estimate a reset from `y` starts at: the measured positions
+    /// (a rigid joint's motor at `N q`), every velocity and σ̂ zero.
+    pub(crate) fn reset(&mut self, y: &Measurement) {
+        for (i, jp) in self.robot.joints.iter().enumerate() {
+            self.est.q[i] = y.q[i];
+            self.est.qd[i] = 0.0;
+            self.est.theta[i] = if jp.is_elastic() {
+                y.theta[i]
+            } else {
+                jp.motor_side(y.q[i])
+            };
+            self.est.thetad[i] = 0.0;
+            self.est.sigma[i] = 0.0;
+        }
+    }
+
+    /// The positions and velocities of the reduced state `x` (`layout`)
+    /// into the estimate.
+    pub(crate) fn unpack(&mut self, layout: &Layout, x: &[f64]) {
+        let ratio: Vec<f64> = self.robot.joints.iter().map(|j| j.gear_ratio).collect();
+        layout.unpack(x, &ratio, &mut self.est);
+    }
+
     /// One update of the scheme documented on [`HighGain`]; with `delta`
     /// (the link-extended observer) the link velocity is predicted with
     /// `δ̂` as well, `Δ = T δ̂ + Δ'` with `(M̂ + T D) Δ' = T r − T² D δ̂`,
@@ -492,17 +515,7 @@ impl Observer for HighGain {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        for (i, jp) in self.core.robot.joints.iter().enumerate() {
-            self.core.est.q[i] = y.q[i];
-            self.core.est.qd[i] = 0.0;
-            self.core.est.theta[i] = if jp.is_elastic() {
-                y.theta[i]
-            } else {
-                jp.motor_side(y.q[i])
-            };
-            self.core.est.thetad[i] = 0.0;
-            self.core.est.sigma[i] = 0.0;
-        }
+        self.core.reset(y);
     }
 
     fn update(&mut self, y: &Measurement, tau: &DVector<f64>, dt: f64) {
@@ -530,14 +543,7 @@ impl StateObserver for HighGain {
     }
 
     fn set_state(&mut self, x: &[f64]) {
-        let ratio: Vec<f64> = self
-            .core
-            .robot
-            .joints
-            .iter()
-            .map(|j| j.gear_ratio)
-            .collect();
-        self.layout.unpack(x, &ratio, &mut self.core.est);
+        self.core.unpack(&self.layout, x);
         if self.extended {
             let d = self.layout.dim();
             for i in 0..self.layout.dof() {

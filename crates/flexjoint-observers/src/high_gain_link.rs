@@ -290,17 +290,7 @@ impl Observer for LinkExtendedHighGain {
     }
 
     fn reset(&mut self, y: &Measurement) {
-        for (i, jp) in self.core.robot.joints.iter().enumerate() {
-            self.core.est.q[i] = y.q[i];
-            self.core.est.qd[i] = 0.0;
-            self.core.est.theta[i] = if jp.is_elastic() {
-                y.theta[i]
-            } else {
-                jp.motor_side(y.q[i])
-            };
-            self.core.est.thetad[i] = 0.0;
-            self.core.est.sigma[i] = 0.0;
-        }
+        self.core.reset(y);
         self.delta.fill(0.0);
     }
 
@@ -330,14 +320,7 @@ impl StateObserver for LinkExtendedHighGain {
     }
 
     fn set_state(&mut self, x: &[f64]) {
-        let ratio: Vec<f64> = self
-            .core
-            .robot
-            .joints
-            .iter()
-            .map(|j| j.gear_ratio)
-            .collect();
-        self.layout.unpack(x, &ratio, &mut self.core.est);
+        self.core.unpack(&self.layout, x);
         let (d, n) = (self.layout.dim(), self.layout.dof());
         for i in 0..n {
             self.core.est.sigma[i] = x[d + i];
