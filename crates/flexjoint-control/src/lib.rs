@@ -4,6 +4,7 @@
 //! | controller | law | reference |
 //! |---|---|---|
 //! | [`AdaptiveController`] | the paper's adaptive law (7)–(8) on the base inertial parameters, with gravity/friction feed-forward and σ̂ | Slotine & Li 1987; the paper |
+//! | [`FullAdaptive`] | the adaptive law on the full regressor (inertial parameters with gravity, Coulomb, stiction and viscous friction) with the projection onto physically consistent pseudo-inertias; optionally composite (prediction error of the filtered joint torque) | Slotine & Li 1987, 1989; Wensing, Kim & Slotine 2017 |
 //! | [`PdGravity`] | motor-side PD with gravity compensation, set-point and tracking | Tomei 1991 |
 //! | [`SingularPerturbation`] | composite control: rigid-model computed torque + fast deflection-rate damping, optional integral-manifold correction | Spong, Khorasani & Kokotovic 1987 |
 //! | [`ExactTracking`] | exact tracking by static feedback linearisation of the flexible model | Spong 1987 |
@@ -33,11 +34,13 @@ mod adaptive;
 mod derivatives;
 mod exact;
 mod exact_online;
+mod full_adaptive;
 pub mod gains;
 mod linalg;
 mod online;
 mod open_loop;
 mod pd;
+mod physical;
 mod singular_perturbation;
 
 pub use adaptive::{
@@ -50,6 +53,9 @@ pub use derivatives::{
 };
 pub use exact::{ExactGains, ExactOptions, ExactTracking, FrictionCompensation};
 pub use exact_online::{ExactOnline, ExactOnlineOptions};
+pub use full_adaptive::{
+    CompositeAdaptation, FullAdaptive, FullAdaptiveGains, FullAdaptiveOptions,
+};
 pub use online::{OnlineIdentification, OnlineOptions};
 pub use open_loop::{ModelFeedforward, TorqueProfile};
 pub use pd::{PdGravity, PdMode};

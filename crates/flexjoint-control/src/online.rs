@@ -208,6 +208,12 @@ pub struct OnlineIdentification {
     chol: DMatrix<f64>,
     info: DMatrix<f64>,
     phi: DVector<f64>,
+    /// The latest settled rows `φ̄_iᵀ` (scaled), one per joint.
+    rows: DMatrix<f64>,
+    /// The filtered torques `H[τ_s]_i` of those rows.
+    row_torque: DVector<f64>,
+    /// Whether `rows` holds settled rows.
+    rows_ready: bool,
     tau_s: DVector<f64>,
     free: Model,
     tau_filter: SecondOrderFilter,
@@ -312,6 +318,9 @@ impl OnlineIdentification {
             chol: DMatrix::zeros(len, len),
             info: DMatrix::zeros(len, len),
             phi: DVector::zeros(len),
+            rows: DMatrix::zeros(n, len),
+            row_torque: DVector::zeros(n),
+            rows_ready: false,
             tau_s: DVector::zeros(n),
             free,
             tau_filter: SecondOrderFilter::new(n, omega),
@@ -344,6 +353,7 @@ impl OnlineIdentification {
         self.b.copy_from(&self.prior);
         self.b /= rho2;
         self.info.fill(0.0);
+        self.rows_ready = false;
         self.samples = 0;
         self.started = false;
     }
@@ -420,6 +430,41 @@ impl OnlineIdentification {
         for j in 0..self.xbar.len() {
             self.x[j] = self.xbar[j] * self.scale[j];
         }
+    }
+
+    /// The gradient of the weighted prediction error of the latest rows,
+    /// `g = Σ_i w_i φ_i (φ_iᵀ x − H[τ_s]_i)` in SI units (`φ_i` the
+    /// filtered regressor row of joint `i`, `w_i = 1/σ_i²`), at the
+    /// parameters `x` (same layout as [`OnlineIdentification::estimate`]),
+    /// written into `g`: the prediction-error term of a composite adaptive
+    /// law (Slotine & Li 1989). Returns false and zeroes `g` before the
+    /// filters have settled. No allocation.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for `x` or `g` of the wrong length.
+    pub fn prediction_gradient(
+        &self,
+        x: &DVector<f64>,
+        g: &mut DVector<f64>,
+    ) -> Result<bool, Error> {
+        let len = self.xbar.len();
+        Error::check_len("prediction parameters", len, x.len())?;
+        Error::check_len("prediction gradient", len, g.len())?;
+        g.fill(0.0);
+        if !self.rows_ready {
+            return Ok(false);
+        }
+        for i in 0..self.rows.nrows() {
+            let mut e = -self.row_torque[i];
+            for c in 0..len {
+                e += self.rows[(i, c)] * x[c] / self.scale[c];
+            }
+            let w = e / (self.options.torque_std[i] * self.options.torque_std[i]);
+            for c in 0..len {
+                g[c] += w * self.rows[(i, c)] / self.scale[c];
+            }
+        }
+        Ok(true)
     }
 
     /// Samples processed.
@@ -636,7 +681,10 @@ impl OnlineIdentification {
             self.r.ger(w, &self.phi, &self.phi, 1.0);
             self.b.axpy(w * self.tau_filter.y[i], &self.phi, 1.0);
             self.info.ger(w, &self.phi, &self.phi, 1.0);
+            self.rows.row_mut(i).tr_copy_from(&self.phi);
+            self.row_torque[i] = self.tau_filter.y[i];
         }
+        self.rows_ready = settled;
         if self.samples % self.options.solve_every == 0 {
             self.solve();
         }

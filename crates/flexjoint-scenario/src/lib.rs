@@ -49,12 +49,13 @@ pub use folder::{
 };
 pub use identify::{identify, Identified};
 pub use kinds::{
-    model_based, AdaptiveConfig, BuildContext, CheckContext, ComponentConfig, CompositeConfig,
-    ControllerKind, DifferenceConfig, EhgoConfig, EhgoLinkConfig, EkfConfig, EstimateOffset,
-    Estimation, ExactConfig, ExactOnlineConfig, GammaConfig, HgoConfig, HighGainConfig,
-    LuenbergerConfig, NativePlantKind, NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig,
-    PlantContext, PlantKind, ProjectionConfig, RapierPlantKind, Registry, Resolved,
-    ResolvedController, ResolvedObserver, ScenarioPlant, StateObserverResult,
+    model_based, AdaptiveConfig, BuildContext, CheckContext, ComponentConfig,
+    CompositeAdaptiveConfig, CompositeConfig, ControllerKind, DifferenceConfig, EhgoConfig,
+    EhgoLinkConfig, EkfConfig, EstimateOffset, Estimation, ExactConfig, ExactOnlineConfig,
+    FullAdaptiveConfig, GammaConfig, HgoConfig, HighGainConfig, LuenbergerConfig, NativePlantKind,
+    NoObserverConfig, ObserverKind, OpenLoopConfig, PdConfig, PlantContext, PlantKind,
+    ProjectionConfig, RapierPlantKind, Registry, Resolved, ResolvedController, ResolvedObserver,
+    ScenarioPlant, StateObserverResult,
 };
 pub use online::OnlineMetrics;
 pub use per_joint::PerJoint;

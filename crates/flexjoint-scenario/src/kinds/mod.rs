@@ -89,8 +89,8 @@ mod observers;
 mod plants;
 
 pub use controllers::{
-    AdaptiveConfig, CompositeConfig, ExactConfig, ExactOnlineConfig, GammaConfig, OpenLoopConfig,
-    PdConfig, ProjectionConfig,
+    AdaptiveConfig, CompositeAdaptiveConfig, CompositeConfig, ExactConfig, ExactOnlineConfig,
+    FullAdaptiveConfig, GammaConfig, OpenLoopConfig, PdConfig, ProjectionConfig,
 };
 pub use observers::{
     model_based, DifferenceConfig, EhgoConfig, EhgoLinkConfig, EkfConfig, EstimateOffset,

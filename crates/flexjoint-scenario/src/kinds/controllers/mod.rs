@@ -8,6 +8,10 @@ builtin_kinds! { register_controller;
     pd { PdConfig => "pd" },
     open_loop { OpenLoopConfig => "open_loop" },
     adaptive { AdaptiveConfig => "adaptive" },
+    adaptive_full {
+        FullAdaptiveConfig => "adaptive_full",
+        CompositeAdaptiveConfig => "adaptive_composite",
+    },
     composite { CompositeConfig => "singular_perturbation" },
     exact { ExactConfig => "exact" },
     exact_online { ExactOnlineConfig => "exact_online" },
