@@ -492,6 +492,40 @@ fn run_divergence_exits_1_and_keeps_outputs() {
 }
 
 #[test]
+fn a_diverging_adaptive_law_stops_with_time_joint_and_value_and_keeps_its_parameters() {
+    // adaptation rates far beyond the documented rule (docs/controllers.md)
+    let d = dir("run-diverge-adaptive");
+    let f = shipped_scenario("adaptive_full.toml");
+    let o = d.join("out");
+    let out = run(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--set",
+        "controller.gamma=10",
+        "--set",
+        "controller.gamma_friction=10",
+        "--set",
+        "duration=10",
+        "--set",
+        "metrics.after_s=5",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("diverged at t =") && err.contains("of joint") && err.lines().count() <= 3,
+        "{err}"
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "diverged");
+    let params = std::fs::read_to_string(o.join("parameters.csv")).unwrap();
+    assert!(params.lines().count() > 10, "{params}");
+    assert!(o.join("parameter_error.png").exists());
+}
+
+#[test]
 fn bench_scenario_json_reports_costs_and_accuracy() {
     let d = dir("bench-scenario");
     let f = scenario_file(&d, 0.5, "");

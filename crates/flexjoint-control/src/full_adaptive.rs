@@ -6,12 +6,14 @@
 use flexjoint_core::{ControlInput, Controller, Error, ReferenceSample, Stribeck};
 use flexjoint_model::{crba, regressor_products, BaseParameters, Data, GravityTerm, Robot};
 use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
 
 use crate::derivatives::{friction_along, SampledTorqueCurve};
 use crate::gains::check_gains;
 use crate::online::{OnlineIdentification, OnlineOptions};
 use crate::physical::{self, PseudoInertia, FROBENIUS_WEIGHTS};
 use crate::{AdaptiveController, AdaptiveForm, FrictionCompensation};
+use flexjoint_analysis::format::g;
 use flexjoint_analysis::{DesignConditions, DesignContext, Finding};
 
 /// Gains of [`FullAdaptive`].
@@ -26,14 +28,34 @@ pub struct FullAdaptiveGains {
     /// γ: adaptation rate of the normalised inertial parameters, 1/J
     /// (`ż = −γ W⁻¹ ∂(rᵀ Y π)/∂z`, see [`FullAdaptive`]).
     pub gamma: f64,
-    /// γ_f: adaptation rate of the normalised friction coefficients, 1/J.
-    pub gamma_friction: f64,
+    /// γ_f: adaptation rate of the normalised friction coefficients per
+    /// joint, 1/J.
+    pub gamma_friction: DVector<f64>,
+}
+
+/// Which prediction error the composite update follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PredictionError {
+    /// Every row so far, with the forgetting of
+    /// [`OnlineOptions::forgetting`] and the prior's term
+    /// ([`OnlineIdentification::accumulated_gradient`]): the update is
+    /// drawn toward the running least-squares estimate (the integral form
+    /// of composite adaptation, Slotine & Li, *Applied Nonlinear Control*,
+    /// 1991, §8.8) (default).
+    #[default]
+    Accumulated,
+    /// The latest rows only ([`OnlineIdentification::prediction_gradient`]),
+    /// the instantaneous form of Slotine & Li (1989).
+    Instantaneous,
 }
 
 /// The composite part of [`FullAdaptive`] (Slotine & Li 1989): the
 /// prediction error of the filtered joint torque drives the update too.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompositeAdaptation {
+    /// Accumulated (default) or instantaneous prediction error.
+    pub prediction: PredictionError,
     /// κ: weight of the prediction-error gradient against the tracking
     /// error's, W (the prediction error is weighted by `1/σ_i²` per joint,
     /// [`OnlineOptions::torque_std`], so `κ eᵀ W e` is a power).
@@ -88,6 +110,7 @@ impl Default for FullAdaptiveOptions {
 #[derive(Debug, Clone)]
 struct Composite {
     gain: f64,
+    prediction: PredictionError,
     ident: OnlineIdentification,
     /// Prediction-error gradient in the estimate's coordinates `(β, f)`.
     grad: DVector<f64>,
@@ -195,7 +218,7 @@ impl FullAdaptive {
         check_gains("controller.kd", &gains.kd, n, true)?;
         check_gains("controller.kv", &gains.kv, n, true)?;
         Error::check_positive("controller.gamma", gains.gamma)?;
-        Error::check_non_negative("controller.gamma_friction", gains.gamma_friction)?;
+        check_gains("controller.gamma_friction", &gains.gamma_friction, n, false)?;
         if !(0.0..1.0).contains(&options.min_eigenvalue) {
             return Err(Error::InvalidParameter {
                 name: "controller.min_eigenvalue".to_owned(),
@@ -265,6 +288,7 @@ impl FullAdaptive {
                 let len = ident.estimate().len();
                 Some(Composite {
                     gain: c.gain,
+                    prediction: c.prediction,
                     ident,
                     grad: DVector::zeros(len),
                     grad_std: DVector::zeros(10 * n),
@@ -459,16 +483,189 @@ impl FullAdaptive {
                 .sum();
             v += d / (2.0 * self.gains.gamma);
         }
-        if self.options.friction != FrictionCompensation::None && self.gains.gamma_friction > 0.0 {
+        if self.options.friction != FrictionCompensation::None {
             for (i, j) in truth.joints.iter().enumerate() {
+                if self.gains.gamma_friction[i] <= 0.0 {
+                    continue;
+                }
                 let f = [j.friction.coulomb, j.friction.stiction, j.friction.viscous];
                 for (k, fk) in f.iter().enumerate() {
                     let d = (self.friction[3 * i + k] - fk) / self.friction_scale[3 * i + k];
-                    v += d * d / (2.0 * self.gains.gamma_friction);
+                    v += d * d / (2.0 * self.gains.gamma_friction[i]);
                 }
             }
         }
         Ok(v)
+    }
+
+    /// The adaptation "stiffness" `φ_iᵀ Γ φ_i` of each joint at the state
+    /// `(q, v)`: `φ_i` the regressor row of joint `i`, `Y_i(q, v, v, 0)`
+    /// (gravity, Coriolis and centrifugal columns) in the normalised
+    /// coordinates of the law, and its friction columns at `v`; with
+    /// `sliding`, the sign columns take `|s| = 1` (the joint slides in
+    /// either direction), so that a state at rest still shows the Coulomb
+    /// and stiction terms. Allocates; for design checks.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrongly sized `q`, `v`.
+    pub fn adaptation_stiffness(
+        &self,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        sliding: bool,
+    ) -> Result<DVector<f64>, Error> {
+        let model = &self.robot.model;
+        let n = model.dof();
+        Error::check_len("q", n, q.len())?;
+        Error::check_len("v", n, v.len())?;
+        let mut data = Data::new(model);
+        let y = flexjoint_model::regressor(model, &mut data, q, v, v, &DVector::zeros(n))
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        let mut out = DVector::zeros(n);
+        for i in 0..n {
+            let mut s = 0.0;
+            for b in 0..n {
+                let row: Vec<f64> = (0..10).map(|k| y[(i, 10 * b + k)]).collect();
+                let gz = self.scales[b].gradient(&row);
+                s += self.gains.gamma
+                    * (0..10)
+                        .map(|k| gz[k] * gz[k] / FROBENIUS_WEIGHTS[k])
+                        .sum::<f64>();
+            }
+            if self.options.friction != FrictionCompensation::None {
+                let f = &self.robot.joints[i].friction;
+                let sign = if sliding { 1.0 } else { f.smooth_sign(v[i]) };
+                let cols = [sign, (-f.stribeck * v[i].abs()).exp() * sign, v[i]];
+                for (k, c) in cols.iter().enumerate() {
+                    let sc = self.friction_scale[3 * i + k];
+                    s += self.gains.gamma_friction[i] * sc * sc * c * c;
+                }
+            }
+            out[i] = s;
+        }
+        Ok(out)
+    }
+
+    /// The damping ratio of each joint's frozen-regressor adaptation loop,
+    /// `ζ_a,i = K_d,i / (2 √(m_i φ_iᵀ Γ φ_i))` with
+    /// `m_i = M_ii(q) + N_i² J_i` and `φ_iᵀ Γ φ_i` from
+    /// [`FullAdaptive::adaptation_stiffness`]: linearising
+    /// `m ṙ = −K_d r + φᵀ x̃`, `x̃̇ = −Γ φ r` with the regressor held gives
+    /// `m r̈ + K_d ṙ + φᵀΓφ r = 0` (docs/controllers.md, "Adaptation
+    /// rates"). `∞` for a joint without adapted terms. Allocates.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrongly sized `q`, `v`.
+    pub fn adaptation_damping(
+        &self,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        sliding: bool,
+    ) -> Result<DVector<f64>, Error> {
+        let stiffness = self.adaptation_stiffness(q, v, sliding)?;
+        let model = &self.robot.model;
+        let mut data = Data::new(model);
+        let m = crba(model, &mut data, q).map_err(|e| Error::Invalid(e.to_string()))?;
+        Ok(DVector::from_fn(model.dof(), |i, _| {
+            let mi = m[(i, i)] + self.robot.joints[i].reflected_inertia();
+            if stiffness[i] > 0.0 {
+                self.gains.kd[i] / (2.0 * (mi * stiffness[i]).sqrt())
+            } else {
+                f64::INFINITY
+            }
+        }))
+    }
+
+    /// The smallest damping ratio of each joint's adaptation loop over
+    /// seeded configurations of the workspace at rest, sliding
+    /// ([`FullAdaptive::adaptation_damping`]; the middle of the limits and
+    /// 15 uniform draws within them, ±π for a joint without limits): the
+    /// quantity of the documented rule `ζ_a ≥ 1/√2`
+    /// ([`FullAdaptive::adaptation_conditions`]). Allocates.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] if the regressor fails (not expected).
+    pub fn workspace_adaptation_damping(&self) -> Result<DVector<f64>, Error> {
+        let model = &self.robot.model;
+        let n = model.dof();
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut zeta = DVector::from_element(n, f64::INFINITY);
+        for sample in 0..16 {
+            let q = DVector::from_fn(n, |i, _| {
+                let lim = &model.bodies()[i].limits;
+                let (lo, hi) = if lim.lower.is_finite() && lim.upper.is_finite() {
+                    (lim.lower, lim.upper)
+                } else {
+                    (-std::f64::consts::PI, std::f64::consts::PI)
+                };
+                if sample == 0 {
+                    return 0.5 * (lo + hi);
+                }
+                seed = seed
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                #[allow(clippy::cast_precision_loss)]
+                let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+                lo + u * (hi - lo)
+            });
+            let z = self.adaptation_damping(&q, &DVector::zeros(n), true)?;
+            for i in 0..n {
+                zeta[i] = zeta[i].min(z[i]);
+            }
+        }
+        Ok(zeta)
+    }
+
+    /// The documented design condition on the adaptation rates,
+    /// `ζ_a ≥ 1/√2` per joint for [`FullAdaptive::workspace_adaptation_damping`].
+    /// One [`Finding::DESIGN`] per joint; a warning naming `gamma` and
+    /// `gamma_friction` when it fails, with the factor on the rates that
+    /// meets it. The viscous column adds `γ_f s_3² v²` at speed `v`, which
+    /// this quasi-static check leaves out (docs/controllers.md).
+    #[must_use]
+    pub fn adaptation_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
+        let n = self.robot.model.dof();
+        let zeta = match self.workspace_adaptation_damping() {
+            Ok(z) => z,
+            Err(e) => {
+                return vec![Finding::error(
+                    Finding::DESIGN,
+                    format!("adaptation damping: {e}"),
+                )]
+            }
+        };
+        let target = std::f64::consts::FRAC_1_SQRT_2;
+        (0..n)
+            .map(|i| {
+                let name = ctx.name(i);
+                let z = zeta[i];
+                if z >= target {
+                    Finding::info(
+                        Finding::DESIGN,
+                        format!(
+                            "{name}: adaptation loop ζ_a ≥ {} at rest, sliding (rule ≥ 0.707)",
+                            g(z)
+                        ),
+                    )
+                } else {
+                    // φᵀΓφ scales with the rates: ζ ∝ 1/√rate
+                    let factor = (z / target) * (z / target);
+                    Finding::warning(
+                        Finding::DESIGN,
+                        format!(
+                            "{name}: adaptation loop ζ_a = {} < 0.707 at rest, sliding: the \
+                             adaptation rates are too fast for K_d = {}; lower {} and {} (both \
+                             × {} meet the rule)",
+                            g(z),
+                            g(self.gains.kd[i]),
+                            ctx.key("gamma"),
+                            ctx.key("gamma_friction"),
+                            g(factor)
+                        ),
+                    )
+                }
+            })
+            .collect()
     }
 
     /// `x̂ = (P π̂, f̂)`.
@@ -629,7 +826,16 @@ impl Controller for FullAdaptive {
         let nb = self.base.len();
         let mut kappa = 0.0;
         if let Some(c) = &mut self.composite {
-            if c.ident.prediction_gradient(&self.x_hat, &mut c.grad)? {
+            let ready = match c.prediction {
+                PredictionError::Instantaneous => {
+                    c.ident.prediction_gradient(&self.x_hat, &mut c.grad)?
+                }
+                PredictionError::Accumulated => {
+                    c.ident.accumulated_gradient(&self.x_hat, &mut c.grad)?;
+                    c.ident.samples() > 0
+                }
+            };
+            if ready {
                 c.grad_std
                     .gemv_tr(1.0, self.base.projection(), &c.grad.rows(0, nb), 0.0);
                 kappa = c.gain;
@@ -656,9 +862,9 @@ impl Controller for FullAdaptive {
             projected |= physical::project(zb, self.epsilon[b]);
             self.scales[b].parameters(zb, &mut self.pi_std.as_mut_slice()[range]);
         }
-        if adapt_friction && self.gains.gamma_friction > 0.0 {
-            let gf = self.gains.gamma_friction;
+        if adapt_friction {
             for i in 0..n {
+                let gf = self.gains.gamma_friction[i];
                 for k in 0..3 {
                     let c = 3 * i + k;
                     let mut g = self.columns[c] * self.r[i];
@@ -686,15 +892,18 @@ impl Controller for FullAdaptive {
 
 impl DesignConditions for FullAdaptive {
     /// The time-scale conditions of [`AdaptiveController::design_conditions_of`]
-    /// (same gains and form).
+    /// (same gains and form) and the adaptation-rate conditions
+    /// ([`FullAdaptive::adaptation_conditions`]).
     fn design_conditions(&self, ctx: &DesignContext<'_>) -> Vec<Finding> {
-        AdaptiveController::design_conditions_of(
+        let mut out = AdaptiveController::design_conditions_of(
             &self.robot,
             self.gains.lambda.as_slice(),
             self.gains.kd.as_slice(),
             self.gains.kv.as_slice(),
             self.options.form,
             ctx,
-        )
+        );
+        out.extend(self.adaptation_conditions(ctx));
+        out
     }
 }

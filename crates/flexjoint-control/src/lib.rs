@@ -54,7 +54,7 @@ pub use derivatives::{
 pub use exact::{ExactGains, ExactOptions, ExactTracking, FrictionCompensation};
 pub use exact_online::{ExactOnline, ExactOnlineOptions};
 pub use full_adaptive::{
-    CompositeAdaptation, FullAdaptive, FullAdaptiveGains, FullAdaptiveOptions,
+    CompositeAdaptation, FullAdaptive, FullAdaptiveGains, FullAdaptiveOptions, PredictionError,
 };
 pub use online::{OnlineIdentification, OnlineOptions};
 pub use open_loop::{ModelFeedforward, TorqueProfile};

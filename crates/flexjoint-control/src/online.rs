@@ -467,6 +467,33 @@ impl OnlineIdentification {
         Ok(true)
     }
 
+    /// The gradient of the accumulated prediction-error cost at `x` (SI,
+    /// same layout as [`OnlineIdentification::estimate`]):
+    /// `g = ∂/∂x ½ [Σ_k λ^(N−k) Σ_i w_i (φ_ikᵀ x − H[τ_s]_ik)² + prior] = D⁻¹ (R D⁻¹ x − b)`,
+    /// every row so far with the forgetting, and the prior's term: zero at
+    /// the least-squares estimate. Written into `g`; no allocation (one
+    /// `p × p` product).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for `x` or `g` of the wrong length.
+    pub fn accumulated_gradient(
+        &self,
+        x: &DVector<f64>,
+        g: &mut DVector<f64>,
+    ) -> Result<(), Error> {
+        let len = self.xbar.len();
+        Error::check_len("prediction parameters", len, x.len())?;
+        Error::check_len("prediction gradient", len, g.len())?;
+        for r in 0..len {
+            let mut acc = -self.b[r];
+            for c in 0..len {
+                acc += self.r[(r, c)] * x[c] / self.scale[c];
+            }
+            g[r] = acc / self.scale[r];
+        }
+        Ok(())
+    }
+
     /// Samples processed.
     #[must_use]
     pub fn samples(&self) -> u64 {

@@ -9,9 +9,10 @@
 use std::path::Path;
 
 use flexjoint_control::{
-    AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, CompositeGains,
-    CompositeOptions, ExactGains, ExactOnline, ExactOnlineOptions, ExactOptions, ExactTracking,
-    PdGravity, PdMode, Projection, SingularPerturbation,
+    AdaptiveController, AdaptiveForm, AdaptiveGains, AdaptiveOptions, CompositeAdaptation,
+    CompositeGains, CompositeOptions, ExactGains, ExactOnline, ExactOnlineOptions, ExactOptions,
+    ExactTracking, FullAdaptive, FullAdaptiveGains, FullAdaptiveOptions, OnlineOptions, PdGravity,
+    PdMode, PredictionError, Projection, SingularPerturbation,
 };
 use flexjoint_core::{
     ControlInput, Controller, Estimate, Measurement, ReferenceSample, Trajectory,
@@ -128,6 +129,38 @@ fn controllers(robot: &Robot) -> Vec<(String, Box<dyn Controller>)> {
     )
     .unwrap();
     out.push(("exact_online".to_owned(), Box::new(online)));
+    // the direct law, the composite one with each prediction error, and
+    // rates so fast that the projection acts at every step
+    let full = |gamma: f64, composite: Option<PredictionError>| {
+        FullAdaptive::new(
+            robot,
+            FullAdaptiveGains {
+                lambda: all(2.0),
+                kd: all(5.0),
+                kv: all(1e-3),
+                gamma,
+                gamma_friction: all(gamma),
+            },
+            FullAdaptiveOptions {
+                composite: composite.map(|prediction| CompositeAdaptation {
+                    gain: 1e-9,
+                    prediction,
+                    online: OnlineOptions::new(n),
+                }),
+                ..FullAdaptiveOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    out.push(("adaptive_full".to_owned(), Box::new(full(0.03, None))));
+    let fast = full(1e4, None);
+    out.push(("adaptive_full (projecting)".to_owned(), Box::new(fast)));
+    for p in [PredictionError::Accumulated, PredictionError::Instantaneous] {
+        out.push((
+            format!("adaptive_composite ({p:?})"),
+            Box::new(full(0.03, Some(p))),
+        ));
+    }
     out
 }
 
@@ -184,4 +217,56 @@ fn compute_does_not_allocate() {
             c.reset();
         }
     }
+}
+
+/// The projection onto the physical set (a 4 × 4 eigen-decomposition per
+/// body) acts and does not allocate.
+#[test]
+fn the_physical_projection_acts_without_allocating() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    let robot = Robot::from_file(root.join("rcmm/rcmm.toml")).unwrap();
+    let n = robot.model.dof();
+    let all = |x: f64| DVector::from_element(n, x);
+    let mut c = FullAdaptive::new(
+        &robot,
+        FullAdaptiveGains {
+            lambda: all(2.0),
+            kd: all(5.0),
+            kv: all(1e-3),
+            gamma: 1e4,
+            gamma_friction: all(1e4),
+        },
+        FullAdaptiveOptions::default(),
+    )
+    .unwrap();
+    let mut est = Estimate::zeros(n);
+    let r = ReferenceSample::zeros(n);
+    let y = Measurement::zeros(n);
+    let mut tau = DVector::zeros(n);
+    let mut step = |k: usize, c: &mut FullAdaptive| {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * 1e-3;
+        for i in 0..n {
+            est.q[i] = 0.2 * (t + 1.0).sin();
+            est.qd[i] = 0.5;
+        }
+        c.compute(&ControlInput::new(t, 1e-3, &r, &est, &y), &mut tau)
+            .unwrap();
+    };
+    step(0, &mut c);
+    let a = allocations(|| {
+        for k in 1..100 {
+            step(k, &mut c);
+        }
+    });
+    assert_eq!(a, 0, "allocated {a} times in 99 steps");
+    assert!(
+        c.projections() > 50,
+        "projected on {} steps",
+        c.projections()
+    );
+    assert!(robot
+        .model
+        .first_invalid_body(c.standard_parameters())
+        .is_none());
 }

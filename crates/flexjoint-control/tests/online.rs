@@ -75,31 +75,24 @@ fn online_identification_converges_on_consistent_data() {
     );
     let (_, rank) = id.excitation();
     assert!(rank >= id.base_len(), "rank {rank} of {}", x_true.len());
+    // the composite law's prediction-error gradient of the latest rows
+    // vanishes at the truth (up to the discretisation) and not at the prior
+    let mut g = DVector::zeros(x_true.len());
+    assert!(id.prediction_gradient(&x_prior, &mut g).unwrap());
+    let at_prior = g.norm();
+    id.prediction_gradient(&x_true, &mut g).unwrap();
+    let at_truth = g.norm();
+    assert!(
+        at_prior > 0.0 && at_truth < 1e-3 * at_prior,
+        "prediction gradient {at_prior:.3e} at the prior, {at_truth:.3e} at the truth"
+    );
 }
 
 mod common;
 
-use common::{initial_on_reference, rcmm, rcmm_reference, run, Run};
+use common::{initial_on_reference, rcmm, rcmm_reference, run, wrong_model, Run};
 use flexjoint_control::{ExactGains, ExactOnline, ExactOnlineOptions, ExactOptions, ExactTracking};
 use proptest::prelude::*;
-
-/// The controller's model of the RCMM with every body's inertial
-/// parameters scaled by its own factor (a scaled body stays physically
-/// valid) and every friction coefficient by its own.
-fn wrong_model(truth: &Robot, body: &[f64], friction: &[f64]) -> Robot {
-    let mut r = truth.clone();
-    let mut pi = truth.model.inertial_parameters();
-    for (j, p) in pi.iter_mut().enumerate() {
-        *p *= body[j / 10];
-    }
-    r.model = truth.model.with_inertial_parameters(&pi).unwrap();
-    for (i, j) in r.joints.iter_mut().enumerate() {
-        j.friction.coulomb *= friction[3 * i];
-        j.friction.stiction *= friction[3 * i + 1];
-        j.friction.viscous *= friction[3 * i + 2];
-    }
-    r
-}
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]

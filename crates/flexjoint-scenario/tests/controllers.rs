@@ -158,3 +158,152 @@ fn bad_online_settings_name_the_key_and_value() {
         );
     }
 }
+
+#[test]
+fn the_full_regressor_laws_pass_check_and_adapting_beats_not_adapting() {
+    // the shipped scenarios over 30 s (metrics over the last 6 s), against
+    // the same laws with the adaptation rates at 1e-12: the controller's
+    // model is the scenario's wrong one, so without adaptation the errors
+    // are those of the +10 % friction on joint 1 (13 N·m Coulomb)
+    let common = ["duration=30", "metrics.after_s=24"];
+    for name in ["adaptive_full.toml", "adaptive_composite.toml"] {
+        let (s, d) = Scenario::from_file(&path(name), &common.map(str::to_owned)).unwrap();
+        let mut b = build(s, &d, name).unwrap();
+        let findings = check(&mut b);
+        assert!(
+            findings.iter().all(|f| f.severity == Severity::Info),
+            "{name}: {:?}",
+            findings
+                .iter()
+                .filter(|f| f.severity != Severity::Info)
+                .collect::<Vec<_>>()
+        );
+        let adapted = run(&mut b, &mut |_| {}).unwrap();
+        let frozen = run_file(
+            name,
+            &[
+                common[0],
+                common[1],
+                "controller.gamma=1e-12",
+                "controller.gamma_friction=1e-12",
+            ],
+        );
+        assert!(adapted.error.is_none() && frozen.error.is_none());
+        for j in 0..2 {
+            let (a, f) = (
+                adapted.metrics.tracking.rms[j],
+                frozen.metrics.tracking.rms[j],
+            );
+            assert!(a < 0.2 * f, "{name}, joint {j}: adapted {a}, frozen {f}");
+        }
+        // the run folder's adaptation report: parameters and, for the
+        // composite law, the excited subspace
+        let a = flexjoint_scenario::Adaptation::of(&b).unwrap().unwrap();
+        assert_eq!(a.names.len(), 23, "{name}: {:?}", a.names);
+        if name == "adaptive_composite.toml" {
+            let ex = a.excited_error.as_ref().unwrap();
+            assert!(
+                ex[ex.len() - 1] < 0.7 * ex[0],
+                "{name}: {} -> {}",
+                ex[0],
+                ex[ex.len() - 1]
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_full_adaptive_settings_name_the_key_and_value() {
+    for (file, set, key, value) in [
+        (
+            "adaptive_full.toml",
+            "controller.gamma=-1",
+            "controller.gamma",
+            "-1",
+        ),
+        (
+            "adaptive_full.toml",
+            "controller.gamma_friction=[0.1, 0.1]",
+            "controller.gamma_friction",
+            "2",
+        ),
+        (
+            "adaptive_full.toml",
+            "controller.gamma_friction=-0.5",
+            "controller.gamma_friction",
+            "-0.5",
+        ),
+        (
+            "adaptive_full.toml",
+            "controller.min_eigenvalue=1.5",
+            "controller.min_eigenvalue",
+            "1.5",
+        ),
+        (
+            "adaptive_full.toml",
+            "controller.kd=0",
+            "controller.kd",
+            "0",
+        ),
+        (
+            "adaptive_composite.toml",
+            "controller.composite_gain=-2",
+            "controller.composite_gain",
+            "-2",
+        ),
+        (
+            "adaptive_composite.toml",
+            "controller.memory=0.0001",
+            "controller.memory",
+            "0.0001",
+        ),
+        (
+            "adaptive_composite.toml",
+            "controller.filter_hz=0",
+            "controller.filter_hz",
+            "0",
+        ),
+    ] {
+        let (s, d) = Scenario::from_file(&path(file), &[set.to_owned()]).unwrap();
+        let Err(e) = build(s, &d, file) else {
+            panic!("{file}: {set} was accepted");
+        };
+        let e = e.to_string();
+        assert!(
+            e.contains(key) && e.contains(value) && !e.contains('\n'),
+            "{set}: {e}"
+        );
+    }
+    // the composite kind needs its gain; a bad prediction name is a parse error
+    let text = std::fs::read_to_string(path("adaptive_composite.toml")).unwrap();
+    let without = text.replace("composite_gain = 3e-11", "");
+    let dir = std::env::temp_dir().join(format!("flexjoint-composite-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("no_gain.toml");
+    std::fs::write(
+        &file,
+        without.replace(
+            "robot = \"../rcmm.toml\"",
+            &format!("robot = {:?}", path("../rcmm.toml")),
+        ),
+    )
+    .unwrap();
+    let (s, d) = Scenario::from_file(&file, &[]).unwrap();
+    let Err(e) = build(s, &d, "no_gain.toml") else {
+        panic!("adaptive_composite without composite_gain was accepted");
+    };
+    assert!(e.to_string().contains("controller.composite_gain"), "{e}");
+    let bad = Scenario::from_file(
+        &path("adaptive_composite.toml"),
+        &["controller.prediction=\"sometimes\"".to_owned()],
+    );
+    let e = match bad {
+        Err(e) => e.to_string(),
+        Ok((s, d)) => build(s, &d, "adaptive_composite.toml")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default(),
+    };
+    assert!(e.contains("sometimes") && !e.contains('\n'), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -267,3 +267,21 @@ pub fn run(
 ) -> Result<Metrics, SimError> {
     run_with(robot, controller, traj, x0, run, |_| {})
 }
+
+/// The controller's model of the RCMM with every body's inertial
+/// parameters scaled by its own factor (a scaled body stays physically
+/// valid) and every friction coefficient by its own.
+pub fn wrong_model(truth: &Robot, body: &[f64], friction: &[f64]) -> Robot {
+    let mut r = truth.clone();
+    let mut pi = truth.model.inertial_parameters();
+    for (j, p) in pi.iter_mut().enumerate() {
+        *p *= body[j / 10];
+    }
+    r.model = truth.model.with_inertial_parameters(&pi).unwrap();
+    for (i, j) in r.joints.iter_mut().enumerate() {
+        j.friction.coulomb *= friction[3 * i];
+        j.friction.stiction *= friction[3 * i + 1];
+        j.friction.viscous *= friction[3 * i + 2];
+    }
+    r
+}

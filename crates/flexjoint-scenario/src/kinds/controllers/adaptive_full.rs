@@ -4,10 +4,11 @@
 
 use flexjoint_control::{
     AdaptiveController, AdaptiveForm, CompositeAdaptation, FrictionCompensation, FullAdaptive,
-    FullAdaptiveGains, FullAdaptiveOptions, OnlineOptions,
+    FullAdaptiveGains, FullAdaptiveOptions, OnlineOptions, PredictionError,
 };
 use flexjoint_core::Controller;
 use flexjoint_model::Robot;
+use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use super::{reference, yes};
@@ -33,9 +34,10 @@ pub struct FullAdaptiveConfig {
     pub kv: PerJoint,
     /// γ: adaptation rate of the normalised inertial parameters, 1/J.
     pub gamma: f64,
-    /// γ_f: adaptation rate of the normalised friction, 1/J (default: γ).
+    /// γ_f: adaptation rate of the normalised friction per joint, 1/J
+    /// (default: γ).
     #[serde(default)]
-    pub gamma_friction: Option<f64>,
+    pub gamma_friction: Option<PerJoint>,
     /// `"flexible"` (default) or `"rigid"`.
     #[serde(default)]
     pub form: AdaptiveForm,
@@ -60,6 +62,10 @@ pub struct FullAdaptiveConfig {
     /// absent: none).
     #[serde(default)]
     pub composite_gain: Option<f64>,
+    /// `"accumulated"` (default: every row so far, with the forgetting of
+    /// `memory`) or `"instantaneous"` (the latest rows) prediction error.
+    #[serde(default)]
+    pub prediction: PredictionError,
     /// Corner frequency of the torque and regressor filter, Hz (default 5).
     #[serde(default = "filter_hz")]
     pub filter_hz: f64,
@@ -119,6 +125,7 @@ impl FullAdaptiveConfig {
                 }
                 Some(CompositeAdaptation {
                     gain,
+                    prediction: self.prediction,
                     online: OnlineOptions {
                         filter_hz: self.filter_hz,
                         forgetting: 1.0 - ctx.period / self.memory,
@@ -133,7 +140,10 @@ impl FullAdaptiveConfig {
             kd: ctx.per_joint_unchecked(&self.kd, "kd")?,
             kv: ctx.per_joint_unchecked(&self.kv, "kv")?,
             gamma: self.gamma,
-            gamma_friction: self.gamma_friction.unwrap_or(self.gamma),
+            gamma_friction: match &self.gamma_friction {
+                Some(v) => ctx.per_joint_unchecked(v, "gamma_friction")?,
+                None => DVector::from_element(ctx.dof(), self.gamma),
+            },
         };
         let options = FullAdaptiveOptions {
             form: self.form,
@@ -147,6 +157,8 @@ impl FullAdaptiveConfig {
         FullAdaptive::new(ctx.model_robot, gains, options).map_err(ctx.component_error())
     }
 
+    /// The adaptive law's time-scale conditions and the adaptation-rate
+    /// condition of [`FullAdaptive::adaptation_conditions`].
     fn conditions(&self, ctx: &CheckContext<'_>) -> Vec<Finding> {
         let m = ctx.model_robot;
         let n = m.model.dof();
@@ -157,7 +169,32 @@ impl FullAdaptiveConfig {
         ) else {
             return Vec::new();
         };
-        AdaptiveController::design_conditions_of(m, &lambda, &kd, &kv, self.form, &ctx.design)
+        let mut out =
+            AdaptiveController::design_conditions_of(m, &lambda, &kd, &kv, self.form, &ctx.design);
+        let gains = FullAdaptiveGains {
+            lambda: DVector::from_vec(lambda),
+            kd: DVector::from_vec(kd),
+            kv: DVector::from_vec(kv),
+            gamma: self.gamma,
+            gamma_friction: match &self.gamma_friction {
+                Some(v) => match v.expand("controller.gamma_friction", n) {
+                    Ok(v) => DVector::from_vec(v),
+                    Err(_) => return out,
+                },
+                None => DVector::from_element(n, self.gamma),
+            },
+        };
+        let options = FullAdaptiveOptions {
+            form: self.form,
+            friction: self.friction,
+            min_eigenvalue: self.min_eigenvalue,
+            ..FullAdaptiveOptions::default()
+        };
+        // invalid settings are reported by the build; only valid ones are checked
+        if let Ok(c) = FullAdaptive::new(m, gains, options) {
+            out.extend(c.adaptation_conditions(&ctx.design));
+        }
+        out
     }
 
     fn coordinates(
@@ -171,11 +208,11 @@ impl FullAdaptiveConfig {
         let probe = FullAdaptive::new(
             model_robot,
             FullAdaptiveGains {
-                lambda: nalgebra::DVector::from_element(n, 1.0),
-                kd: nalgebra::DVector::from_element(n, 1.0),
-                kv: nalgebra::DVector::from_element(n, 1.0),
+                lambda: DVector::from_element(n, 1.0),
+                kd: DVector::from_element(n, 1.0),
+                kv: DVector::from_element(n, 1.0),
                 gamma: 1.0,
-                gamma_friction: 1.0,
+                gamma_friction: DVector::from_element(n, 1.0),
             },
             FullAdaptiveOptions::default(),
         )
