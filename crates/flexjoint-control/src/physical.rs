@@ -152,9 +152,15 @@ pub(crate) fn smallest_eigenvalue(z: &[f64]) -> f64 {
 
 /// Projects the entries `z` in place onto `{J̄ ⪰ ε 1}` in the Frobenius
 /// norm (the eigenvalues below `ε` raised to `ε`); returns true when `z`
-/// changed. No allocation (a fixed-size 4 × 4 eigen-decomposition).
+/// changed. No allocation (a fixed-size 4 × 4 Cholesky factorisation, and
+/// an eigen-decomposition only when it fails).
 pub(crate) fn project(z: &mut [f64], epsilon: f64) -> bool {
     let j = matrix(z);
+    // inside the set (the common case): J̄ − ε 1 has a Cholesky factor, and
+    // the eigen-decomposition is not needed
+    if (j - Matrix4::identity() * epsilon).cholesky().is_some() {
+        return false;
+    }
     let eig = SymmetricEigen::new(j);
     if eig.eigenvalues.iter().all(|&l| l >= epsilon) {
         return false;

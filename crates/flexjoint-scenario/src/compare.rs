@@ -124,9 +124,11 @@ pub const COMPARED_LAWS: [&str; 4] = ["adaptive", "pd", "singular_perturbation",
 /// docs/controllers.md ("Adaptation under model uncertainty"): run with
 /// [`UNCERTAINTY_OVERRIDES`], so that every law has the same observer,
 /// duration and metrics window.
-pub const UNCERTAINTY_LAWS: [&str; 5] = [
+pub const UNCERTAINTY_LAWS: [&str; 7] = [
     "pd",
     "adaptive",
+    "adaptive_full",
+    "adaptive_composite",
     "singular_perturbation",
     "exact",
     "exact_online",
