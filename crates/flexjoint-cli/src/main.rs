@@ -30,6 +30,7 @@ mod error;
 mod identify;
 mod inspect;
 mod run;
+mod sweep;
 mod table;
 
 use std::io::Write;
@@ -66,6 +67,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Time rnea, crba, coriolis_matrix and regressor at random states (median ns per call).
     Bench(bench::BenchArgs),
+    /// Run a parameter sweep (grid and seeded random draws over `--set` keys) in parallel: DIR/results.csv, DIR/sweep.json, DIR/figures/; rerunning resumes.
+    Sweep(sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -85,6 +88,7 @@ fn main() -> ExitCode {
         Command::Identify(a) => identify::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Sweep(a) => sweep::run(a),
     };
     let result = result.and_then(
         |out| match std::io::stdout().lock().write_all(out.as_bytes()) {

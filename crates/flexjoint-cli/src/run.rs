@@ -86,14 +86,14 @@ fn check_output_size(
 
 /// A progress bar on stderr, drawn only when stderr is a terminal and the
 /// run has taken longer than a second.
-struct Progress {
+pub(crate) struct Progress {
     start: Instant,
     enabled: bool,
     drawn: bool,
 }
 
 impl Progress {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self {
             start: Instant::now(),
             enabled: std::io::stderr().is_terminal(),
@@ -101,7 +101,7 @@ impl Progress {
         }
     }
 
-    fn update(&mut self, fraction: f64) {
+    pub(crate) fn update(&mut self, fraction: f64) {
         if !self.enabled || self.start.elapsed() < Duration::from_secs(1) {
             return;
         }
@@ -127,7 +127,7 @@ impl Progress {
         self.drawn = true;
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if self.drawn {
             let mut e = std::io::stderr().lock();
             let _ = writeln!(e);
@@ -178,7 +178,7 @@ pub fn check_run_size(
 ///
 /// # Errors
 /// [`CliError::Runtime`] when the handlers cannot be installed.
-fn stop_on_signals() -> Result<Arc<AtomicBool>, CliError> {
+pub(crate) fn stop_on_signals() -> Result<Arc<AtomicBool>, CliError> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         // registered first: exits when the flag is already set by an earlier signal

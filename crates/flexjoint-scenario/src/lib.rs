@@ -29,6 +29,7 @@ mod robustness;
 mod run;
 mod stream;
 mod summary;
+mod sweep;
 mod trace;
 
 pub use adaptation::{Adaptation, ParameterLog, MAX_PARAMETER_ROWS};
@@ -70,6 +71,10 @@ pub use robustness::{
 pub use run::{run, run_recorded, run_recorded_until, summary, write_outputs, RunOutput};
 pub use stream::{run_streaming, run_to_folder, FolderRun, PLOT_POINTS};
 pub use summary::{ContactMetrics, Metrics, ObserverMetrics, PortMetrics, Stats};
+pub use sweep::{
+    metric_names, run_sweep, Distribution, MetricSummary, RandomKey, RunRecord, Sweep, SweepReport,
+    SweepRun, MAX_SWEEP_RUNS,
+};
 pub use trace::{quantity, ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};
 
 /// Errors of scenario handling. Every variant displays as one line that

@@ -44,7 +44,9 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
         .iter()
         .map(|s| decimate(s.t, s.y, max_points))
         .collect();
-    let (x0, x1) = padded(range(lines.iter().flatten().map(|p| p.0)), 0.0);
+    // markers at the ends of the range would be cut in half: pad scatter plots
+    let x_pad = if panel.series.iter().any(|s| s.markers) { 0.03 } else { 0.0 };
+    let (x0, x1) = padded(range(lines.iter().flatten().map(|p| p.0)), x_pad);
     let (mut y0, mut y1) = padded(range(lines.iter().flatten().map(|p| p.1)), 0.05);
 
     // Legend: the corner where it hides the fewest points; if every corner
@@ -122,7 +124,9 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
             let shifted = points
                 .iter()
                 .map(move |&(x, y)| (x + dx * px.0, y - dy * px.1));
-            anno = Some(if series.dashed {
+            anno = Some(if series.markers {
+                chart.draw_series(shifted.map(|p| Circle::new(p, 3, style.filled())))?
+            } else if series.dashed {
                 chart.draw_series(DashedLineSeries::new(shifted, 10, 6, style))?
             } else {
                 chart.draw_series(LineSeries::new(shifted, style))?

@@ -129,6 +129,8 @@ pub struct Series<'a> {
     pub y: &'a [f64],
     /// Dashed instead of solid (for references and estimates).
     pub dashed: bool,
+    /// Markers at the points instead of a line (scatter plots).
+    pub markers: bool,
 }
 
 impl<'a> Series<'a> {
@@ -140,6 +142,17 @@ impl<'a> Series<'a> {
             t,
             y,
             dashed: false,
+            markers: false,
+        }
+    }
+
+    /// Markers at the points, no line (a scatter plot; points in the
+    /// order of `t`).
+    #[must_use]
+    pub fn points(label: impl Into<String>, t: &'a [f64], y: &'a [f64]) -> Self {
+        Self {
+            markers: true,
+            ..Self::solid(label, t, y)
         }
     }
 
