@@ -33,7 +33,9 @@ pub struct SweepArgs {
 /// results.csv and sweep.json from the finished runs).
 pub fn run(a: &SweepArgs) -> Result<String, CliError> {
     if a.jobs == Some(0) {
-        return Err(CliError::Input("--jobs 0: needs at least one job".to_owned()));
+        return Err(CliError::Input(
+            "--jobs 0: needs at least one job".to_owned(),
+        ));
     }
     let sweep = flexjoint_scenario::Sweep::from_file(&a.sweep)
         .map_err(|e| CliError::Input(e.to_string()))?;
@@ -43,13 +45,14 @@ pub fn run(a: &SweepArgs) -> Result<String, CliError> {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     let stop = stop_on_signals()?;
     let progress = Mutex::new(Progress::new());
-    let report = flexjoint_scenario::run_sweep(&sweep, &a.out, jobs, Some(&stop), &|done, total| {
-        #[allow(clippy::cast_precision_loss)]
-        let f = done as f64 / total.max(1) as f64;
-        if let Ok(mut p) = progress.lock() {
-            p.update(f);
-        }
-    });
+    let report =
+        flexjoint_scenario::run_sweep(&sweep, &a.out, jobs, Some(&stop), &|done, total| {
+            #[allow(clippy::cast_precision_loss)]
+            let f = done as f64 / total.max(1) as f64;
+            if let Ok(mut p) = progress.lock() {
+                p.update(f);
+            }
+        });
     if let Ok(p) = progress.lock() {
         p.finish();
     }

@@ -720,13 +720,21 @@ fn sweep_runs_resumes_and_refuses_bad_files_with_one_line() {
     ];
     let out = run(&args);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(text.contains("4 runs, 4 finished (4 run now"), "{text}");
     let csv = std::fs::read_to_string(o.join("results.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5, "{csv}");
     let again = run(&args);
     let text = String::from_utf8_lossy(&again.stdout);
-    assert!(text.contains("(0 run now, 4 from an earlier invocation)"), "{text}");
+    assert!(
+        text.contains("(0 run now, 4 from an earlier invocation)"),
+        "{text}"
+    );
     // bad input: one line, exit 2
     let bad = write(&d, "bad.toml", &body.replace("low = -20.0", "low = 30.0"));
     let out = run(&["sweep", bad.to_str().unwrap(), "--out", o.to_str().unwrap()]);
@@ -740,7 +748,16 @@ fn sweep_runs_resumes_and_refuses_bad_files_with_one_line() {
         "0",
     ]);
     assert_input_error(&out, &["--jobs"]);
-    let refused = write(&d, "refused.toml", &body.replace("duration = 0.2", "duration = 0.2\n\"controller.kp\" = -1.0"));
-    let out = run(&["sweep", refused.to_str().unwrap(), "--out", d.join("r").to_str().unwrap()]);
+    let refused = write(
+        &d,
+        "refused.toml",
+        &body.replace("duration = 0.2", "duration = 0.2\n\"controller.kp\" = -1.0"),
+    );
+    let out = run(&[
+        "sweep",
+        refused.to_str().unwrap(),
+        "--out",
+        d.join("r").to_str().unwrap(),
+    ]);
     assert_input_error(&out, &["refused.toml", "controller.kp"]);
 }

@@ -154,11 +154,9 @@ impl Sweep {
         let shown = path.display().to_string();
         let text = flexjoint_model::read_input_file(path, "sweep file")
             .map_err(|e| ScenarioError::invalid(&shown, "<file>", e.to_string()))?;
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| {
-                ScenarioError::invalid(&shown, "<toml>", e.message().replace('\n', " "))
-            })?;
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            ScenarioError::invalid(&shown, "<toml>", e.message().replace('\n', " "))
+        })?;
         let mut s = Self {
             file: path.to_path_buf(),
             scenario: PathBuf::new(),
@@ -190,7 +188,11 @@ impl Sweep {
                                 s.grid.push((k.clone(), a.clone()));
                             }
                             _ => {
-                                return Err(invalid(path, &key, "must be a non-empty list of values"))
+                                return Err(invalid(
+                                    path,
+                                    &key,
+                                    "must be a non-empty list of values",
+                                ))
                             }
                         }
                     }
@@ -200,16 +202,15 @@ impl Sweep {
                         s.random.push(random_key(path, k, v)?);
                     }
                 }
-                ("scenario" | "samples" | "seed" | "keep_traces" | "set" | "grid" | "random", v) => {
-                    return Err(invalid(path, key, format!("{v} is not a valid value")))
-                }
-                _ => {
-                    return Err(invalid(
-                        path,
-                        key,
-                        "unknown key (scenario, samples, seed, keep_traces, [set], [grid], [random])",
-                    ))
-                }
+                (
+                    "scenario" | "samples" | "seed" | "keep_traces" | "set" | "grid" | "random",
+                    v,
+                ) => return Err(invalid(path, key, format!("{v} is not a valid value"))),
+                _ => return Err(invalid(
+                    path,
+                    key,
+                    "unknown key (scenario, samples, seed, keep_traces, [set], [grid], [random])",
+                )),
             }
         }
         s.scenario = scenario.ok_or_else(|| invalid(path, "scenario", "is required"))?;
@@ -229,7 +230,11 @@ impl Sweep {
             .chain(s.random.iter().map(|r| &r.key))
         {
             if !seen.insert(k.clone()) {
-                return Err(invalid(path, k, "is given twice (in [set], [grid] or [random])"));
+                return Err(invalid(
+                    path,
+                    k,
+                    "is given twice (in [set], [grid] or [random])",
+                ));
             }
         }
         let total = s.len();
@@ -316,7 +321,11 @@ impl Sweep {
     #[must_use]
     pub fn runs(&self) -> Vec<SweepRun> {
         let draws = self.draws();
-        let samples = if self.random.is_empty() { 1 } else { self.samples };
+        let samples = if self.random.is_empty() {
+            1
+        } else {
+            self.samples
+        };
         let grid_points = self.len() / samples.max(1);
         let fixed: Vec<String> = self
             .set
@@ -385,21 +394,38 @@ fn random_key(path: &Path, k: &str, v: &toml::Value) -> Result<RandomKey, Scenar
     };
     let dist = match t.get("dist").and_then(toml::Value::as_str) {
         Some("uniform") => {
-            let (low, high) = (number(path, &key, t, "low")?, number(path, &key, t, "high")?);
-            if !(low < high) {
-                return Err(invalid(path, &key, format!("low = {low} must be below high = {high}")));
+            let (low, high) = (
+                number(path, &key, t, "low")?,
+                number(path, &key, t, "high")?,
+            );
+            if low >= high {
+                return Err(invalid(
+                    path,
+                    &key,
+                    format!("low = {low} must be below high = {high}"),
+                ));
             }
             Distribution::Uniform { low, high }
         }
         Some("normal") => {
-            let (mean, std) = (number(path, &key, t, "mean")?, number(path, &key, t, "std")?);
+            let (mean, std) = (
+                number(path, &key, t, "mean")?,
+                number(path, &key, t, "std")?,
+            );
             if std < 0.0 {
-                return Err(invalid(path, &format!("{key}.std"), format!("{std} is negative")));
+                return Err(invalid(
+                    path,
+                    &format!("{key}.std"),
+                    format!("{std} is negative"),
+                ));
             }
             Distribution::Normal { mean, std }
         }
         Some("log_uniform") => {
-            let (low, high) = (number(path, &key, t, "low")?, number(path, &key, t, "high")?);
+            let (low, high) = (
+                number(path, &key, t, "low")?,
+                number(path, &key, t, "high")?,
+            );
             if !(low > 0.0 && low < high) {
                 return Err(invalid(
                     path,
@@ -410,8 +436,16 @@ fn random_key(path: &Path, k: &str, v: &toml::Value) -> Result<RandomKey, Scenar
             Distribution::LogUniform { low, high }
         }
         Some("choice") => match t.get("values") {
-            Some(toml::Value::Array(a)) if !a.is_empty() => Distribution::Choice { values: a.clone() },
-            _ => return Err(invalid(path, &format!("{key}.values"), "must be a non-empty list")),
+            Some(toml::Value::Array(a)) if !a.is_empty() => {
+                Distribution::Choice { values: a.clone() }
+            }
+            _ => {
+                return Err(invalid(
+                    path,
+                    &format!("{key}.values"),
+                    "must be a non-empty list",
+                ))
+            }
         },
         other => {
             return Err(invalid(
@@ -475,7 +509,12 @@ pub struct RunRecord {
 #[must_use]
 pub fn metric_names(joints: &[String]) -> Vec<String> {
     let mut v = Vec::new();
-    for what in ["tracking_rms", "tracking_max", "deflection_rms", "torque_max"] {
+    for what in [
+        "tracking_rms",
+        "tracking_max",
+        "deflection_rms",
+        "torque_max",
+    ] {
         for j in joints {
             v.push(format!("{what}.{j}"));
         }
@@ -572,7 +611,9 @@ pub fn run_sweep(
                 }
                 let path = runs_dir.join(format!("{}.json", run.id));
                 let text = serde_json::to_string_pretty(&record).unwrap_or_default();
-                if let Err(e) = crate::atomic::write_atomically(&path, |w| std::io::Write::write_all(w, text.as_bytes())) {
+                if let Err(e) = crate::atomic::write_atomically(&path, |w| {
+                    std::io::Write::write_all(w, text.as_bytes())
+                }) {
                     *failure.lock().unwrap_or_else(PoisonError::into_inner) =
                         Some(ScenarioError::output(&path, e));
                     break;
@@ -606,14 +647,18 @@ pub fn run_sweep(
     let names = metric_names(&joints);
     let keys = sweep.swept_keys();
     let csv_path = out.join("results.csv");
-    crate::atomic::write_atomically(&csv_path, |w| std::io::Write::write_all(w, results_csv(&keys, &names, &records).as_bytes()))
-        .map_err(|e| ScenarioError::output(&csv_path, e))?;
+    crate::atomic::write_atomically(&csv_path, |w| {
+        std::io::Write::write_all(w, results_csv(&keys, &names, &records).as_bytes())
+    })
+    .map_err(|e| ScenarioError::output(&csv_path, e))?;
     written.push(csv_path);
     let json_path = out.join("sweep.json");
     let summary = aggregates(sweep, total, &names, &records);
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    crate::atomic::write_atomically(&json_path, |w| std::io::Write::write_all(w, text.as_bytes()))
-        .map_err(|e| ScenarioError::output(&json_path, e))?;
+    crate::atomic::write_atomically(&json_path, |w| {
+        std::io::Write::write_all(w, text.as_bytes())
+    })
+    .map_err(|e| ScenarioError::output(&json_path, e))?;
     written.push(json_path);
     written.extend(figures(out, sweep, &joints, &records)?);
     Ok(SweepReport {
@@ -641,7 +686,10 @@ fn run_one(
         parameters: run.parameters.clone(),
         status: "failed".to_owned(),
         ended_s: 0.0,
-        metrics: metric_names(joints).into_iter().map(|n| (n, None)).collect(),
+        metrics: metric_names(joints)
+            .into_iter()
+            .map(|n| (n, None))
+            .collect(),
         message: None,
         wall_time_s: 0.0,
     };
@@ -666,7 +714,12 @@ fn run_one(
             let m = &o.metrics;
             let n = joints.len();
             let mut values = Vec::with_capacity(4 * n);
-            for stats in [&m.tracking.rms, &m.tracking.max_abs, &m.deflection.rms, &m.torque.max_abs] {
+            for stats in [
+                &m.tracking.rms,
+                &m.tracking.max_abs,
+                &m.deflection.rms,
+                &m.torque.max_abs,
+            ] {
                 values.extend((0..n).map(|j| stats.get(j).copied().unwrap_or(f64::NAN)));
             }
             for (slot, v) in rec.metrics.iter_mut().zip(values) {
@@ -700,8 +753,11 @@ fn results_csv(keys: &[String], names: &[String], records: &[RunRecord]) -> Stri
     }
     s.push_str(",message\n");
     for r in records {
-        let params: BTreeMap<&str, &str> =
-            r.parameters.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        let params: BTreeMap<&str, &str> = r
+            .parameters
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.as_str()))
+            .collect();
         let _ = write!(s, "{},{}", r.id, r.index);
         for k in keys {
             s.push(',');
@@ -813,20 +869,26 @@ fn figures(
     }
     let title = format!("sweep {}", sweep.file.display());
     let shown = out.display().to_string();
-    let fail = |e: crate::plots::PlotError| ScenarioError::invalid(&shown, "figures", e.to_string());
+    let fail =
+        |e: crate::plots::PlotError| ScenarioError::invalid(&shown, "figures", e.to_string());
     // histograms: 20 bins between the smallest and largest value
     let mut hist: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
     for (j, name) in joints.iter().enumerate() {
-        let v: Vec<f64> = completed
-            .iter()
-            .filter_map(|r| r.metrics[j].1)
-            .collect();
+        let v: Vec<f64> = completed.iter().filter_map(|r| r.metrics[j].1).collect();
         if v.is_empty() {
             continue;
         }
-        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
         let bins = 20usize;
-        let width = if hi > lo { (hi - lo) / 20.0 } else { lo.abs().max(1e-12) * 0.1 };
+        let width = if hi > lo {
+            (hi - lo) / 20.0
+        } else {
+            lo.abs().max(1e-12) * 0.1
+        };
         let mut counts = vec![0.0; bins];
         for x in &v {
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -848,7 +910,10 @@ fn figures(
     let panels: Vec<Panel<'_>> = hist
         .iter()
         .map(|(name, xs, ys)| Panel {
-            title: format!("{name}: tracking RMS over {} completed runs", completed.len()),
+            title: format!(
+                "{name}: tracking RMS over {} completed runs",
+                completed.len()
+            ),
             x_label: format!("{name} tracking RMS [rad or m]"),
             y_label: "runs".to_owned(),
             series: vec![Series::solid("", xs, ys)],

@@ -17,7 +17,10 @@ fn pd_scenario() -> PathBuf {
 /// Writes a sweep file over the shipped pd.toml into `dir`.
 fn sweep_file(dir: &Path, name: &str, body: &str) -> PathBuf {
     let p = dir.join(name);
-    let text = format!("scenario = {:?}\n{body}", pd_scenario().display().to_string());
+    let text = format!(
+        "scenario = {:?}\n{body}",
+        pd_scenario().display().to_string()
+    );
     std::fs::write(&p, text).unwrap();
     p
 }
@@ -48,22 +51,38 @@ fn a_sweep_expands_to_the_grid_product_times_the_draws() {
         assert_eq!(inertia, if i < 3 { "0.0" } else { "10.0" }, "{r:?}");
         let f: f64 = r.parameters[1].1.parse().unwrap();
         assert!((-20.0..20.0).contains(&f), "{f}");
-        assert_eq!(r.parameters[1], runs[i % 3 + 3 * usize::from(i < 3)].parameters[1]);
-        assert!(r.overrides.contains(&"duration=0.3".to_owned()), "{:?}", r.overrides);
+        assert_eq!(
+            r.parameters[1],
+            runs[i % 3 + 3 * usize::from(i < 3)].parameters[1]
+        );
+        assert!(
+            r.overrides.contains(&"duration=0.3".to_owned()),
+            "{:?}",
+            r.overrides
+        );
     }
     let ids: std::collections::BTreeSet<_> = runs.iter().map(|r| r.id.clone()).collect();
     assert_eq!(ids.len(), 6, "identifiers are unique");
     // the same file expands the same way
-    assert_eq!(Sweep::from_file(&sweep_file(d.path(), "t.toml", SMALL)).unwrap().runs(), runs);
+    assert_eq!(
+        Sweep::from_file(&sweep_file(d.path(), "t.toml", SMALL))
+            .unwrap()
+            .runs(),
+        runs
+    );
     // another random key does not change this key's draws; a per-key seed does
     let more = SMALL.to_owned()
         + "\"mismatch.gravity_percent\" = { dist = \"normal\", mean = 0.0, std = 5.0 }\n";
-    let m = Sweep::from_file(&sweep_file(d.path(), "m.toml", &more)).unwrap().runs();
+    let m = Sweep::from_file(&sweep_file(d.path(), "m.toml", &more))
+        .unwrap()
+        .runs();
     for (a, b) in runs.iter().zip(&m) {
         assert_eq!(a.parameters[1], b.parameters[1]);
     }
     let seeded = SMALL.replace("high = 20.0 }", "high = 20.0, seed = 99 }");
-    let z = Sweep::from_file(&sweep_file(d.path(), "z.toml", &seeded)).unwrap().runs();
+    let z = Sweep::from_file(&sweep_file(d.path(), "z.toml", &seeded))
+        .unwrap()
+        .runs();
     assert_ne!(z[0].parameters[1], runs[0].parameters[1]);
 }
 
@@ -89,12 +108,19 @@ samples = 2000
     let (a, b, c, dd) = (col(0), col(1), col(2), col(3));
     assert!(a.iter().all(|x| (1.0..3.0).contains(x)) && (mean(&a) - 2.0).abs() < 0.05);
     let sd = (b.iter().map(|x| (x - 2.0) * (x - 2.0)).sum::<f64>() / b.len() as f64).sqrt();
-    assert!((mean(&b) - 2.0).abs() < 0.05 && (sd - 0.5).abs() < 0.05, "{sd}");
+    assert!(
+        (mean(&b) - 2.0).abs() < 0.05 && (sd - 0.5).abs() < 0.05,
+        "{sd}"
+    );
     // log-uniform: the median is the geometric mean of the bounds, 1e-2
     let mut cs = c.clone();
     cs.sort_by(f64::total_cmp);
     assert!(c.iter().all(|x| (1e-3..1e-1).contains(x)));
-    assert!((cs[cs.len() / 2].log10() + 2.0).abs() < 0.1, "{}", cs[cs.len() / 2]);
+    assert!(
+        (cs[cs.len() / 2].log10() + 2.0).abs() < 0.1,
+        "{}",
+        cs[cs.len() / 2]
+    );
     for v in [1.0, 2.0, 5.0] {
         let n = dd.iter().filter(|&&x| x == v).count();
         assert!((600..734).contains(&n), "{v}: {n} of 2000");
@@ -130,7 +156,10 @@ fn bad_sweep_files_get_one_line_naming_the_key() {
             "[random]\n\"x\" = { dist = \"uniform\", low = 0.0, hi = 1.0 }\n",
             "random.\"x\"",
         ),
-        ("[set]\nduration = 1.0\n[grid]\nduration = [1.0, 2.0]\n", "duration"),
+        (
+            "[set]\nduration = 1.0\n[grid]\nduration = [1.0, 2.0]\n",
+            "duration",
+        ),
     ] {
         let p = sweep_file(d.path(), "bad.toml", body);
         let e = Sweep::from_file(&p).unwrap_err().to_string();
@@ -147,12 +176,19 @@ fn bad_sweep_files_get_one_line_naming_the_key() {
     std::fs::write(&p, "scenario = \"nowhere.toml\"\n").unwrap();
     let e = Sweep::from_file(&p).unwrap_err().to_string();
     assert!(e.contains("nowhere.toml"), "{e}");
-    let p = sweep_file(d.path(), "key.toml", "[set]\n\"controller.nonsense\" = 1.0\n");
+    let p = sweep_file(
+        d.path(),
+        "key.toml",
+        "[set]\n\"controller.nonsense\" = 1.0\n",
+    );
     let s = Sweep::from_file(&p).unwrap();
     let e = run_sweep(&s, &d.path().join("out"), 1, None, &|_, _| {})
         .unwrap_err()
         .to_string();
-    assert!(e.contains("key.toml") && e.contains("nonsense") && !e.contains('\n'), "{e}");
+    assert!(
+        e.contains("key.toml") && e.contains("nonsense") && !e.contains('\n'),
+        "{e}"
+    );
 }
 
 #[test]
@@ -160,11 +196,21 @@ fn a_sweep_runs_in_parallel_resumes_and_stops() {
     let d = TempDir::new("sweep", "run");
     let s = Sweep::from_file(&sweep_file(d.path(), "s.toml", SMALL)).unwrap();
     let one = run_sweep(&s, &d.path().join("one"), 1, None, &|_, _| {}).unwrap();
-    assert_eq!((one.total, one.ran, one.skipped, one.interrupted), (6, 6, 0, false));
-    assert!(one.records.iter().all(|r| r.status == "completed"), "{:?}", one.records);
+    assert_eq!(
+        (one.total, one.ran, one.skipped, one.interrupted),
+        (6, 6, 0, false)
+    );
+    assert!(
+        one.records.iter().all(|r| r.status == "completed"),
+        "{:?}",
+        one.records
+    );
     let two = run_sweep(&s, &d.path().join("two"), 2, None, &|_, _| {}).unwrap();
     for (a, b) in one.records.iter().zip(&two.records) {
-        assert_eq!((&a.id, &a.parameters, &a.metrics), (&b.id, &b.parameters, &b.metrics));
+        assert_eq!(
+            (&a.id, &a.parameters, &a.metrics),
+            (&b.id, &b.parameters, &b.metrics)
+        );
     }
     // the inertia error changes the metrics: the records are the runs' own
     assert_ne!(one.records[0].metrics, one.records[3].metrics);
@@ -176,7 +222,10 @@ fn a_sweep_runs_in_parallel_resumes_and_stops() {
             .unwrap();
     assert_eq!(json["completed"], 6);
     assert_eq!(json["metrics"]["tracking_rms.q1"]["count"], 6);
-    assert!(d.path().join("one/figures/tracking_rms_histogram.png").is_file());
+    assert!(d
+        .path()
+        .join("one/figures/tracking_rms_histogram.png")
+        .is_file());
     assert!(d
         .path()
         .join("one/figures/tracking_rms_vs_mismatch_friction_percent.svg")
@@ -185,7 +234,9 @@ fn a_sweep_runs_in_parallel_resumes_and_stops() {
     // rerun: nothing to do; a lost run file: that run only
     let again = run_sweep(&s, &d.path().join("one"), 2, None, &|_, _| {}).unwrap();
     assert_eq!((again.ran, again.skipped, again.records.len()), (0, 6, 6));
-    let lost = d.path().join(format!("one/runs/{}.json", one.records[4].id));
+    let lost = d
+        .path()
+        .join(format!("one/runs/{}.json", one.records[4].id));
     std::fs::remove_file(&lost).unwrap();
     let again = run_sweep(&s, &d.path().join("one"), 2, None, &|_, _| {}).unwrap();
     assert_eq!((again.ran, again.skipped), (1, 5));
@@ -215,7 +266,8 @@ fn the_shipped_robustness_sweep_reproduces_the_robustness_study() {
     let body = head.replace(
         "scenario = \"../scenarios/pd.toml\"",
         &format!("scenario = {:?}", pd_scenario().display().to_string()),
-    ) + "duration = 2.0\n\"metrics.after_s\" = 1.0\n[grid]\n\"mismatch.seed\" = [1, 2]\n";
+    )
+        + "duration = 2.0\n\"metrics.after_s\" = 1.0\n[grid]\n\"mismatch.seed\" = [1, 2]\n";
     let p = d.path().join("r.toml");
     std::fs::write(&p, body).unwrap();
     let s = Sweep::from_file(&p).unwrap();
@@ -232,8 +284,8 @@ fn the_shipped_robustness_sweep_reproduces_the_robustness_study() {
     for (rec, run) in report.records.iter().zip(&study.runs) {
         assert_eq!(rec.parameters[0].1, run.seed.to_string());
         let rms = run.tracking_rms.as_ref().unwrap();
-        for j in 0..3 {
-            assert_eq!(rec.metrics[j].1, Some(rms[j]), "seed {}, joint {j}", run.seed);
+        for (j, r) in rms.iter().enumerate() {
+            assert_eq!(rec.metrics[j].1, Some(*r), "seed {}, joint {j}", run.seed);
         }
     }
 }

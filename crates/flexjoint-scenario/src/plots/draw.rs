@@ -45,7 +45,11 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
         .map(|s| decimate(s.t, s.y, max_points))
         .collect();
     // markers at the ends of the range would be cut in half: pad scatter plots
-    let x_pad = if panel.series.iter().any(|s| s.markers) { 0.03 } else { 0.0 };
+    let x_pad = if panel.series.iter().any(|s| s.markers) {
+        0.03
+    } else {
+        0.0
+    };
     let (x0, x1) = padded(range(lines.iter().flatten().map(|p| p.0)), x_pad);
     let (mut y0, mut y1) = padded(range(lines.iter().flatten().map(|p| p.1)), 0.05);
 
