@@ -240,7 +240,8 @@ fn link_with_two_parent_joints() {
 #[test]
 fn missing_or_bad_mass() {
     let dir = TempDir::new("flexjoint-bad-input", "missing_or_bad_mass");
-    // a moving link without <inertial>
+    // a moving link without <inertial>, and nothing beyond it: its joint
+    // moves nothing
     let xml = robot(&[
         link("base"),
         r#"<link name="arm"/>"#.to_owned(),
@@ -248,7 +249,10 @@ fn missing_or_bad_mass() {
     ]);
     let (e, msg) = urdf_error(&dir, "no_inertial", &xml);
     assert!(is_invalid(&e), "{e:?}");
-    assert_mentions(&msg, &["link 'arm'", "mass", "joint 'q1'"]);
+    assert_mentions(
+        &msg,
+        &["joint 'q1'", "no inertia about its axis", "massless"],
+    );
     // mass 0 with no inertia tensor
     let zero = r#"<link name="arm"><inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>"#;
     let xml = robot(&[
@@ -257,7 +261,7 @@ fn missing_or_bad_mass() {
         joint("q1", "revolute", "base", "arm"),
     ]);
     let (_, msg) = urdf_error(&dir, "zero_mass", &xml);
-    assert_mentions(&msg, &["link 'arm'", "mass"]);
+    assert_mentions(&msg, &["joint 'q1'", "massless"]);
     // negative mass
     let neg = r#"<link name="arm"><inertial><mass value="-2.5"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>"#;
     let xml = robot(&[
@@ -293,21 +297,29 @@ fn invalid_inertia() {
             joint("q1", "revolute", "base", "arm"),
         ])
     };
-    // not positive definite: a negative principal moment
+    // a negative principal moment
     let (e, msg) = urdf_error(
         &dir,
         "negative_moment",
         &with(r#"ixx="0.1" ixy="0" ixz="0" iyy="-0.05" iyz="0" izz="0.1""#),
     );
     assert!(is_invalid(&e), "{e:?}");
-    assert_mentions(&msg, &["link 'arm'", "positive definite", "-5e-2"]);
-    // not positive definite through a product of inertia
+    assert_mentions(
+        &msg,
+        &[
+            "link 'arm'",
+            "negative principal moment",
+            "-5e-2",
+            "--repair-inertia",
+        ],
+    );
+    // indefinite through a product of inertia
     let (_, msg) = urdf_error(
         &dir,
         "indefinite",
         &with(r#"ixx="0.1" ixy="0.2" ixz="0" iyy="0.1" iyz="0" izz="0.1""#),
     );
-    assert_mentions(&msg, &["link 'arm'", "positive definite"]);
+    assert_mentions(&msg, &["link 'arm'", "negative principal moment"]);
     // triangle inequality: 0.1 + 0.1 < 0.5
     let (e, msg) = urdf_error(
         &dir,
@@ -315,7 +327,10 @@ fn invalid_inertia() {
         &with(r#"ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.5""#),
     );
     assert!(is_invalid(&e), "{e:?}");
-    assert_mentions(&msg, &["link 'arm'", "triangle", "5e-1"]);
+    assert_mentions(
+        &msg,
+        &["link 'arm'", "triangle", "5e-1", "repair_inertia = true"],
+    );
     // a non-zero tensor on a zero mass
     let xml = robot(&[
         link("base"),
@@ -724,7 +739,7 @@ fn invalid_programmatic_models() {
         ),
         (
             vec![body("j0", None, Vector3::z(), RigidInertia::zero())],
-            vec!["link 'j0_link'", "mass 0"],
+            vec!["joint 'j0'", "its subtree is massless"],
         ),
         (
             vec![body(

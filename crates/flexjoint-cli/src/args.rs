@@ -96,13 +96,54 @@ pub fn parse_count(option: &str, text: &str) -> Result<usize, CliError> {
     }
 }
 
-/// Reads a robot TOML file or a URDF with [`Robot::from_file`].
+/// How a robot is loaded: `--repair-inertia` and `--strict`.
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct LoadFlags {
+    /// Project link inertias that are not physically valid (a negative
+    /// principal moment, a triangle violation, a massless link with
+    /// inertia) onto the nearest valid ones instead of refusing them; each
+    /// repair is a warning on stderr.
+    #[arg(long)]
+    pub repair_inertia: bool,
+    /// Treat warnings of the loader (repaired inertias, massless moving
+    /// links) as errors (exit 2).
+    #[arg(long)]
+    pub strict: bool,
+}
+
+/// Reads a robot TOML file or a URDF with [`Robot::from_file_with`] and
+/// prints the loader's warnings on stderr, one line `warning: ...` each
+/// (or, with `--strict`, fails on the first).
 ///
 /// # Errors
 /// [`CliError::Input`] with the loader's one-line message, which names the
-/// file and the element at fault.
-pub fn load_robot(path: &Path) -> Result<Robot, CliError> {
-    Robot::from_file(path).map_err(|e| CliError::Input(e.to_string()))
+/// file and the element at fault, or the first warning under `--strict`.
+pub fn load_robot(path: &Path, flags: LoadFlags) -> Result<Robot, CliError> {
+    let options = flexjoint_model::LoadOptions {
+        repair_inertia: flags.repair_inertia,
+    };
+    let robot = Robot::from_file_with(path, options).map_err(|e| CliError::Input(e.to_string()))?;
+    report_warnings(robot.model.warnings(), flags.strict)?;
+    Ok(robot)
+}
+
+/// Prints `warnings` on stderr, one line `warning: ...` each; with
+/// `strict`, returns the first as an error instead.
+///
+/// # Errors
+/// [`CliError::Input`] `... (a warning; --strict makes it an error)`.
+pub fn report_warnings(warnings: &[String], strict: bool) -> Result<(), CliError> {
+    if strict {
+        if let Some(w) = warnings.first() {
+            return Err(CliError::Input(format!(
+                "{w} (a warning; --strict makes it an error)"
+            )));
+        }
+    }
+    for w in warnings {
+        eprintln!("warning: {}", CliError::Input(w.clone()));
+    }
+    Ok(())
 }
 
 /// True when `path` is read as a robot TOML file rather than a URDF, by the

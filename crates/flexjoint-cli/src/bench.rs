@@ -54,6 +54,9 @@ pub struct BenchArgs {
     /// Number of random states, i.e. of timed batches per algorithm.
     #[arg(long, value_name = "N", default_value = "1000")]
     pub samples: String,
+    /// Inertia repair and strictness of the loader (with --robot).
+    #[command(flatten)]
+    pub load: crate::args::LoadFlags,
 }
 
 /// Timing of one algorithm.
@@ -154,7 +157,7 @@ pub fn compute(args: &BenchArgs) -> Result<BenchReport, CliError> {
             "give --robot FILE or --scenario FILE".to_owned(),
         ));
     };
-    let robot = load_robot(robot_path)?;
+    let robot = load_robot(robot_path, args.load)?;
     let model = &robot.model;
     let st = RandomStates::new(model, samples, SEED);
     let mut data = Data::new(model);

@@ -30,6 +30,9 @@ pub struct InspectArgs {
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Inertia repair and strictness of the loader.
+    #[command(flatten)]
+    pub load: crate::args::LoadFlags,
 }
 
 /// Transmission data of one joint of a robot TOML file.
@@ -99,7 +102,7 @@ fn vec_of(v: &DVector<f64>) -> Vec<f64> {
 /// [`CliError::Input`] for an unusable file or option value;
 /// [`CliError::Runtime`] if a dynamics algorithm fails.
 pub fn compute(args: &InspectArgs) -> Result<InspectReport, CliError> {
-    let robot: Robot = load_robot(&args.file)?;
+    let robot: Robot = load_robot(&args.file, args.load)?;
     let model = &robot.model;
     let names: Vec<&str> = model.joint_names().collect();
     let q = joint_vector("--q", Some(&args.q), &names, &args.file)?;

@@ -108,7 +108,8 @@ fn shown_value(value: Option<&str>) -> String {
 }
 
 /// Why a mass and an inertia about the centre of mass are not physically
-/// valid ([`check_inertia`](crate::check_inertia)).
+/// valid ([`check_inertia`](crate::check_inertia),
+/// [`check_physical_inertia`](crate::check_physical_inertia)).
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 #[non_exhaustive]
 pub enum InertiaError {
@@ -133,6 +134,25 @@ pub enum InertiaError {
         moments[0], moments[1], moments[2]
     )]
     NotPositiveDefinite {
+        /// Principal moments in ascending order, kg·m².
+        moments: [f64; 3],
+    },
+    /// A principal moment is negative beyond the tolerance
+    /// ([`check_physical_inertia`](crate::check_physical_inertia)).
+    #[error(
+        "negative principal moment (principal moments {:e}, {:e}, {:e} kg·m²)",
+        moments[0], moments[1], moments[2]
+    )]
+    NegativeMoment {
+        /// Principal moments in ascending order, kg·m².
+        moments: [f64; 3],
+    },
+    /// A massless body with a non-zero rotational inertia.
+    #[error(
+        "mass 0 kg with a non-zero inertia (principal moments {:e}, {:e}, {:e} kg·m²)",
+        moments[0], moments[1], moments[2]
+    )]
+    MasslessWithInertia {
         /// Principal moments in ascending order, kg·m².
         moments: [f64; 3],
     },

@@ -74,11 +74,16 @@ pub use data::Data;
 pub use error::{InertiaError, ModelError, ValueError};
 pub use input::{read_input_file, read_input_file_with_limit, MAX_INPUT_FILE_BYTES};
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
-pub use model::{check_inertia, Body, JointKind, JointLimits, Model, MAX_DOF, STANDARD_GRAVITY};
+pub use model::{
+    check_inertia, check_physical_inertia, repair_inertia, Body, JointKind, JointLimits, Model,
+    INERTIA_TOLERANCE, MAX_DOF, STANDARD_GRAVITY,
+};
 pub use per_joint::PerJoint;
 pub use regressor::{regressor, regressor_products, GravityTerm};
 pub use rnea::{gravity, rnea};
-pub use robot::{describe_location, describe_toml_error, JointEntry, LinkEntry, Robot, RobotFile};
+pub use robot::{
+    describe_location, describe_toml_error, JointEntry, LinkEntry, LoadOptions, Robot, RobotFile,
+};
 pub use standard_map::StandardMap;
-pub use urdf::parse_urdf;
+pub use urdf::{parse_urdf, UrdfOptions};
 pub use xml::MAX_XML_DEPTH;

@@ -82,6 +82,29 @@ pub struct RobotFile {
     /// Inertials that replace the URDF's, by link name.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub links: BTreeMap<String, LinkEntry>,
+    /// Project URDF inertials that are not physically valid onto the
+    /// nearest valid ones ([`crate::repair_inertia`]) instead of refusing
+    /// them; each repair is a warning ([`Model::warnings`]).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub repair_inertia: bool,
+    /// Directories of the ROS packages that `package://name/...` URIs of
+    /// the URDF name, by package name, relative to the robot file (searched
+    /// before `ROS_PACKAGE_PATH` and the URDF's directory).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub packages: BTreeMap<String, PathBuf>,
+    /// Collision shape of the rapier plant for mesh geometry:
+    /// `"convex_hull"` (the default) or `"trimesh"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_collision: Option<String>,
+}
+
+/// How [`Robot::from_file_with`] loads a robot, on top of what the robot
+/// file says.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Repair inertials as `repair_inertia = true` in the robot file does
+    /// (for a bare URDF, the only way to ask for it).
+    pub repair_inertia: bool,
 }
 
 /// A `[links.<name>]` table: the inertial of a moving body.
@@ -205,6 +228,9 @@ impl RobotFile {
             gravity: Some([g.x, g.y, g.z]),
             joints,
             links,
+            repair_inertia: false,
+            packages: BTreeMap::new(),
+            mesh_collision: None,
         }
     }
 
@@ -311,6 +337,18 @@ impl Robot {
     /// malformed TOML or URDF, unknown keys, flexible parameters for a joint
     /// the URDF does not have (or a fixed one), non-positive K, N or J.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
+        Self::from_file_with(path, LoadOptions::default())
+    }
+
+    /// [`Robot::from_file`] with options (the inertia repair, also for a
+    /// bare URDF).
+    ///
+    /// # Errors
+    /// As [`Robot::from_file`].
+    pub fn from_file_with(
+        path: impl AsRef<Path>,
+        options: LoadOptions,
+    ) -> Result<Self, ModelError> {
         let path = path.as_ref();
         let shown = path.display().to_string();
         let text = read_input_file(path, "robot file")?;
@@ -319,7 +357,10 @@ impl Robot {
             .is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
             || text.trim_start().starts_with('<');
         if is_urdf {
-            let model = Model::from_urdf_str(&text, &shown)?;
+            let urdf_options = crate::UrdfOptions {
+                repair_inertia: options.repair_inertia,
+            };
+            let model = Model::from_urdf_str_with(&text, &shown, urdf_options)?;
             return Ok(Self {
                 name: model.name().to_owned(),
                 joints: vec![JointParams::direct_drive(); model.dof()],
@@ -327,7 +368,9 @@ impl Robot {
                 source: path.to_path_buf(),
             });
         }
-        Self::from_toml_str(&text, path)
+        let mut file = RobotFile::from_toml_str(&text, path)?;
+        file.repair_inertia |= options.repair_inertia;
+        Self::from_robot_file(file, path)
     }
 
     /// Parses robot TOML text; `path` is where it came from (relative URDF
@@ -347,7 +390,19 @@ impl Robot {
     pub fn from_robot_file(file: RobotFile, path: &Path) -> Result<Self, ModelError> {
         let shown = path.display().to_string();
         let urdf_path = path.parent().unwrap_or(Path::new("")).join(&file.urdf);
-        let mut model = Model::from_urdf_file(&urdf_path)?;
+        let urdf_options = crate::UrdfOptions {
+            repair_inertia: file.repair_inertia,
+        };
+        let mut model = Model::from_urdf_file_with(&urdf_path, urdf_options)?;
+        if let Some(m) = file.mesh_collision.as_deref() {
+            if !matches!(m, "convex_hull" | "trimesh") {
+                return Err(ModelError::invalid(
+                    &shown,
+                    "mesh_collision",
+                    format!("unknown value '{m}' (expected \"convex_hull\" or \"trimesh\")"),
+                ));
+            }
+        }
         if let Some(g) = file.gravity {
             if g.iter().any(|x| !x.is_finite()) {
                 return Err(ModelError::invalid(

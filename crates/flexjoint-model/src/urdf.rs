@@ -5,10 +5,12 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::model::{check_inertia, Body, JointKind, JointLimits};
+use flexjoint_core::escape_controls;
+
+use crate::model::{check_physical_inertia, repair_inertia, Body, JointKind, JointLimits};
 use crate::spatial::{rpy_matrix, RigidInertia};
 use crate::xml::{check_depth, group_link_children, MAX_XML_DEPTH};
-use crate::{read_input_file, Model, ModelError};
+use crate::{read_input_file, InertiaError, Model, ModelError};
 
 /// Parses URDF text with urdf-rs; `source` names it in errors (a file
 /// name).
@@ -74,11 +76,43 @@ impl Model {
     /// [`ModelError::Invalid`] for
     /// floating/planar/spherical joints, a zero axis, missing links, a link
     /// with two parents or two inertials, a kinematic cycle or several
-    /// roots, a moving body without positive mass, or an inertia that is not
-    /// positive definite or violates the triangle inequality.
+    /// roots, an inertial that is not physically valid
+    /// ([`check_physical_inertia`]: negative mass, a negative principal
+    /// moment or a triangle violation beyond the tolerance, a massless link
+    /// with inertia), or a joint that moves no inertia
+    /// ([`Model::check_mass_matrix`]). Point masses, thin rods and massless
+    /// moving links are accepted when every joint moves some inertia; each
+    /// massless moving body is reported in [`Model::warnings`].
     pub fn from_urdf_str(xml: &str, source: &str) -> Result<Self, ModelError> {
+        Self::from_urdf_str_with(xml, source, UrdfOptions::default())
+    }
+
+    /// [`Model::from_urdf_str`] with options (the inertia repair).
+    ///
+    /// # Errors
+    /// As [`Model::from_urdf_str`]; with `repair_inertia`, only inertials
+    /// that cannot be repaired (negative or non-finite mass, non-finite
+    /// entries) are refused.
+    pub fn from_urdf_str_with(
+        xml: &str,
+        source: &str,
+        options: UrdfOptions,
+    ) -> Result<Self, ModelError> {
         let robot = parse_urdf(xml, source)?;
-        build(&robot, source)
+        build(&robot, source, options)
+    }
+
+    /// [`Model::from_urdf_file`] with options (the inertia repair).
+    ///
+    /// # Errors
+    /// As [`Model::from_urdf_file`] and [`Model::from_urdf_str_with`].
+    pub fn from_urdf_file_with(
+        path: impl AsRef<Path>,
+        options: UrdfOptions,
+    ) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let xml = read_input_file(path, "URDF")?;
+        Self::from_urdf_str_with(&xml, &path.display().to_string(), options)
     }
 }
 
@@ -144,8 +178,26 @@ fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
-/// Inertia of a URDF link in the link frame, after validation.
-fn link_inertia(link: &urdf_rs::Link, path: &str) -> Result<RigidInertia, ModelError> {
+/// How [`Model::from_urdf_str_with`] treats the input.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct UrdfOptions {
+    /// Project a link inertia that is not physically valid onto the nearest
+    /// valid one ([`repair_inertia`](crate::repair_inertia)) instead of
+    /// refusing it; each repair is reported in [`Model::warnings`].
+    pub repair_inertia: bool,
+}
+
+/// How to proceed with an inertial that fails the check.
+const REPAIR_HINT: &str = "correct the <inertial>, or let the loader project it onto the nearest physically valid inertia (--repair-inertia, or repair_inertia = true in the robot file)";
+
+/// Inertia of a URDF link in the link frame, after validation (and the
+/// repair when `repair` is set, reported in `warnings`).
+fn link_inertia(
+    link: &urdf_rs::Link,
+    path: &str,
+    repair: bool,
+    warnings: &mut Vec<String>,
+) -> Result<RigidInertia, ModelError> {
     let el = || format!("link '{}'", link.name);
     let inl = &link.inertial;
     let m = inl.mass.value;
@@ -159,36 +211,61 @@ fn link_inertia(link: &urdf_rs::Link, path: &str) -> Result<RigidInertia, ModelE
         return Err(ModelError::invalid(
             path,
             el(),
-            "inertial has a non-finite value",
+            "inertial has a non-finite value (not repairable: correct the <inertial>)",
         ));
     }
     if m < 0.0 {
         return Err(ModelError::invalid(
             path,
             el(),
-            format!("negative mass {m} kg"),
+            format!("negative mass {m} kg (not repairable: correct the <inertial>)"),
         ));
     }
-    if m == 0.0 {
-        if raw.iter().any(|x| *x != 0.0) {
+    let mut i_in = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
+    if let Err(e) = check_physical_inertia(m, &i_in) {
+        if !repair {
+            let by = match e {
+                InertiaError::TriangleInequality { moments } => format!(
+                    " (I3 exceeds I1 + I2 by {:.3} %)",
+                    100.0 * (moments[2] - moments[0] - moments[1]) / moments[2]
+                ),
+                _ => String::new(),
+            };
             return Err(ModelError::invalid(
                 path,
                 el(),
-                "mass 0 kg with a non-zero inertia tensor",
+                format!("{e}{by}; {REPAIR_HINT}"),
             ));
         }
+        let fixed = repair_inertia(m, &i_in)
+            .map_err(|e| ModelError::invalid(path, el(), format!("{e}; not repairable")))?
+            .unwrap_or(i_in);
+        let show = |x: &Matrix3<f64>| {
+            let mut v: Vec<f64> = x.symmetric_eigenvalues().iter().copied().collect();
+            v.sort_by(f64::total_cmp);
+            format!("{:e}, {:e}, {:e}", v[0], v[1], v[2])
+        };
+        warnings.push(format!(
+            "{}: {}: inertia repaired ({e}): principal moments {} -> {} kg·m²",
+            escape_controls(path),
+            escape_controls(&el()),
+            show(&i_in),
+            show(&fixed)
+        ));
+        i_in = fixed;
+    }
+    if m == 0.0 {
         return Ok(RigidInertia::zero());
     }
-    let i_in = Matrix3::new(
-        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-    );
-    check_inertia(m, &i_in).map_err(|msg| ModelError::invalid(path, el(), msg))?;
     let (r, c) = pose(&inl.origin);
     let i_c = r * i_in * r.transpose();
     Ok(RigidInertia::from_com(m, &c, &i_c))
 }
 
-fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
+fn build(robot: &urdf_rs::Robot, path: &str, options: UrdfOptions) -> Result<Model, ModelError> {
+    let mut warnings = Vec::new();
     if robot.links.is_empty() {
         return Err(ModelError::invalid(
             path,
@@ -305,7 +382,7 @@ fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
             None => parent,
             Some(k) => joint_frame(&robot.joints[k], &parent, &mut bodies, path)?,
         };
-        let inertia = link_inertia(&robot.links[l], path)?;
+        let inertia = link_inertia(&robot.links[l], path, options.repair_inertia, &mut warnings)?;
         if let Some(b) = frame.body {
             let merged = inertia.transformed(&frame.rot, &frame.pos);
             bodies[b].inertia = bodies[b].inertia.add(&merged);
@@ -331,28 +408,8 @@ fn build(robot: &urdf_rs::Robot, path: &str) -> Result<Model, ModelError> {
             "not reachable from the root link: kinematic cycle",
         ));
     }
-    for b in &bodies {
-        if b.inertia.mass <= 0.0 {
-            return Err(ModelError::invalid(
-                path,
-                format!("link '{}'", b.link),
-                format!(
-                    "missing or non-positive mass (moved by joint '{}'; a moving body needs an <inertial> with mass > 0)",
-                    b.joint
-                ),
-            ));
-        }
-    }
-    let mut model = Model::new(robot.name.clone(), bodies).map_err(|e| match e {
-        ModelError::Invalid {
-            element, message, ..
-        } => ModelError::Invalid {
-            path: path.to_owned(),
-            element,
-            message,
-        },
-        other => other,
-    })?;
+    let mut model = Model::new_in(robot.name.clone(), bodies, path)?;
+    model.prepend_warnings(warnings);
     model.set_gravity(Vector3::new(0.0, 0.0, -crate::model::STANDARD_GRAVITY));
     Ok(model)
 }
