@@ -60,7 +60,9 @@ impl Model {
     /// Builds a model from URDF text; `source` names it in errors (a file
     /// name).
     ///
-    /// Accepted: `revolute`, `continuous`, `prismatic` and `fixed` joints in
+    /// Accepted: `revolute`, `continuous`, `prismatic` and `fixed` joints (a
+    /// moving joint with `<mimic>` is refused, naming it: coupled joints
+    /// are not supported) in
     /// a tree with one root link and any branching; joint origins with `xyz`
     /// and `rpy`; any non-zero axis (normalised); `<inertial>` with origin,
     /// mass and full inertia tensor. The `<inertial>`, `<visual>` and
@@ -305,6 +307,21 @@ fn build(robot: &urdf_rs::Robot, path: &str, options: UrdfOptions) -> Result<Mod
                         format!("{other:?}").to_lowercase()
                     ),
                 ))
+            }
+        }
+        if let Some(m) = &j.mimic {
+            if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+                return Err(ModelError::invalid(
+                    path,
+                    el,
+                    format!(
+                        "mimic joints are not supported (this one follows joint '{}' as q = {} q_{} + {}): every moving joint is an independent coordinate here; make it a fixed joint, or remove the <mimic> to drive it independently",
+                        m.joint,
+                        m.multiplier.unwrap_or(1.0),
+                        m.joint,
+                        m.offset.unwrap_or(0.0)
+                    ),
+                ));
             }
         }
         let parent = *link_index.get(j.parent.link.as_str()).ok_or_else(|| {

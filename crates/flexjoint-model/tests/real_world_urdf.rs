@@ -475,3 +475,30 @@ fn a_36_joint_tree_with_massless_links_loads_and_is_consistent() {
     assert_eq!(m.warnings().len(), 2 * 8 + 2, "{:?}", m.warnings());
     check_dynamics(&m);
 }
+
+#[test]
+fn mimic_joints_are_refused_naming_the_joint() {
+    // a parallel gripper whose second finger mimics the first
+    let mimic = r#"<joint name="finger_2" type="prismatic"><parent link="base"/><child link="f2"/><axis xyz="0 -1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.1"/><mimic joint="finger_1" multiplier="1" offset="0"/></joint>"#;
+    let xml = robot(
+        "gripper",
+        &[
+            link("base", ""),
+            link("f1", &inertial(0.1, [0.0; 3], [1e-5, 1e-5, 1e-5])),
+            link("f2", &inertial(0.1, [0.0; 3], [1e-5, 1e-5, 1e-5])),
+            joint("finger_1", "prismatic", "base", "f1", [0.0; 3], "0 1 0"),
+            mimic.to_owned(),
+        ],
+    );
+    let s = one_line(&load(&xml, "gripper.urdf").unwrap_err());
+    assert!(
+        s.contains("gripper.urdf: joint 'finger_2': mimic joints are not supported")
+            && s.contains("follows joint 'finger_1' as q = 1 q_finger_1 + 0"),
+        "{s}"
+    );
+    // without the <mimic>, the same tree loads with two coordinates
+    let xml = xml.replace(r#"<mimic joint="finger_1" multiplier="1" offset="0"/>"#, "");
+    let m = load(&xml, "gripper.urdf").unwrap();
+    assert_eq!(m.dof(), 2);
+    check_dynamics(&m);
+}
