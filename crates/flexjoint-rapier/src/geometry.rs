@@ -10,6 +10,7 @@ use rapier3d_f64::math::{Pose, Rotation, Vector};
 use rapier3d_f64::prelude::SharedShape;
 
 use crate::convert;
+use crate::mesh::MeshOptions;
 use crate::RapierError;
 
 /// One collision shape fixed to a moving body of the model.
@@ -26,6 +27,11 @@ pub struct LinkCollider {
     pub local: Pose,
     /// The parry shape.
     pub shape: SharedShape,
+    /// For a triangle mesh ([`MeshCollision::TriMesh`](crate::MeshCollision::TriMesh)),
+    /// its convex hull, which the tissue contact uses: against a half-space
+    /// a shape and its convex hull have the same deepest point (a hull
+    /// vertex), and parry has no half-space query for triangle meshes.
+    pub hull: Option<SharedShape>,
 }
 
 impl std::fmt::Debug for LinkCollider {
@@ -76,16 +82,57 @@ pub fn urdf_path(robot_file: &Path) -> Result<PathBuf, RapierError> {
 /// them).
 ///
 /// Supported geometry: `box`, `cylinder`, `capsule`, `sphere` (parry
-/// cuboid, cylinder, capsule, ball).
+/// cuboid, cylinder, capsule, ball) and `mesh` (STL, OBJ, COLLADA; see
+/// [`link_colliders_with`]); mesh paths are resolved relative to the
+/// directory of `source`, and `package://` URIs through
+/// `ROS_PACKAGE_PATH` and the URDF's directory.
 ///
 /// # Errors
 /// [`RapierError::Config`] for malformed XML (or XML nested deeper than
-/// [`flexjoint_model::MAX_XML_DEPTH`] levels), a mesh geometry, or a
-/// non-positive or non-finite dimension, naming the link.
+/// [`flexjoint_model::MAX_XML_DEPTH`] levels), a non-positive or
+/// non-finite dimension, or an unusable mesh, naming the link.
 pub fn link_colliders(
     model: &Model,
     urdf: &str,
     source: &str,
+) -> Result<Vec<LinkCollider>, RapierError> {
+    let options = MeshOptions {
+        urdf_dir: Path::new(source)
+            .parent()
+            .unwrap_or(Path::new(""))
+            .to_path_buf(),
+        ros_package_path: std::env::var_os("ROS_PACKAGE_PATH")
+            .map(|v| {
+                std::env::split_paths(&v)
+                    .filter(|p| !p.as_os_str().is_empty())
+                    .collect()
+            })
+            .unwrap_or_default(),
+        ..MeshOptions::default()
+    };
+    link_colliders_with(model, urdf, source, &options)
+}
+
+/// [`link_colliders`] with the places where mesh URIs are resolved and the
+/// mesh collision shape ([`MeshOptions`], e.g.
+/// [`MeshOptions::for_robot_file`]).
+///
+/// A `<mesh filename="..." scale="sx sy sz"/>` is resolved with
+/// [`resolve_uri`](crate::resolve_uri), read with
+/// [`mesh_shape`](crate::mesh_shape) and scaled per axis in the mesh's
+/// frame; it becomes the convex hull of its vertices or, with
+/// [`MeshCollision::TriMesh`](crate::MeshCollision::TriMesh), the triangle mesh. Visual geometry is
+/// not read.
+///
+/// # Errors
+/// As [`link_colliders`]; for a mesh, one line naming the link, the URI
+/// and the resolved path: an unresolvable package, a missing or unreadable
+/// file, an unsupported format, a bad scale.
+pub fn link_colliders_with(
+    model: &Model,
+    urdf: &str,
+    source: &str,
+    options: &MeshOptions,
 ) -> Result<Vec<LinkCollider>, RapierError> {
     let robot = flexjoint_model::parse_urdf(urdf, source)
         .map_err(|e| RapierError::Config(e.to_string()))?;
@@ -147,6 +194,7 @@ pub fn link_colliders(
             let positive = |v: f64| v.is_finite() && v > 0.0;
             // parry's round shapes are along y, URDF's along z
             let y_to_z = Rotation::from_rotation_arc(Vector::Y, Vector::Z);
+            let mut hull = None;
             let (shape, extra) = match &c.geometry {
                 urdf_rs::Geometry::Box { size } => {
                     if !size.iter().all(|v| positive(*v)) {
@@ -175,10 +223,24 @@ pub fn link_colliders(
                     }
                     (SharedShape::ball(*radius), Rotation::IDENTITY)
                 }
-                urdf_rs::Geometry::Mesh { filename, .. } => {
-                    return Err(bad(&format!(
-                        "mesh '{filename}' is not supported (use box, cylinder, capsule or sphere)"
-                    )))
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    let file = crate::resolve_uri(filename, options)
+                        .map_err(|e| bad(&format!("mesh {e}")))?;
+                    let scale = scale.as_ref().map_or([1.0; 3], |s| s.0);
+                    let shape =
+                        crate::mesh_shape(&file, scale, options.collision).map_err(|e| {
+                            bad(&format!(
+                                "mesh '{filename}' (resolved to {}): {e}",
+                                file.display()
+                            ))
+                        })?;
+                    if options.collision == crate::MeshCollision::TriMesh {
+                        hull = Some(
+                            crate::mesh_shape(&file, scale, crate::MeshCollision::ConvexHull)
+                                .map_err(|e| bad(&format!("mesh '{filename}': {e}")))?,
+                        );
+                    }
+                    (shape, Rotation::IDENTITY)
                 }
             };
             let local = convert::pose(&rc, &pc) * Pose::from_rotation(extra);
@@ -188,6 +250,7 @@ pub fn link_colliders(
                 name: c.name.clone().unwrap_or_default(),
                 local,
                 shape,
+                hull,
             });
         }
     }

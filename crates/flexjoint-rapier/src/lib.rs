@@ -45,10 +45,12 @@
 mod convert;
 mod environment;
 mod geometry;
+mod mesh;
 mod plant;
 
 pub use environment::{ContactReading, EnvironmentConfig, PortConfig, TissueConfig};
-pub use geometry::{link_colliders, urdf_path, LinkCollider};
+pub use geometry::{link_colliders, link_colliders_with, urdf_path, LinkCollider};
+pub use mesh::{mesh_shape, resolve_uri, MeshCollision, MeshOptions, MAX_MESH_FILE_BYTES};
 pub use plant::{ContactProbe, RapierConfig, RapierPlant};
 
 /// Errors of building a rapier plant.

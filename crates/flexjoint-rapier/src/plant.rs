@@ -524,8 +524,9 @@ impl RapierPlant {
                 let local = t.inverse * pose;
                 // half-space first: parry 0.31 gets the depth of the
                 // (shape, half-space) order wrong
+                let shape = c.hull.as_ref().unwrap_or(&c.shape);
                 let Ok(Some(hit)) =
-                    parry::query::contact(&Pose::IDENTITY, &t.half_space, &local, &*c.shape, 0.0)
+                    parry::query::contact(&Pose::IDENTITY, &t.half_space, &local, &**shape, 0.0)
                 else {
                     continue;
                 };

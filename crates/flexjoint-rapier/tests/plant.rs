@@ -318,7 +318,7 @@ fn unsupported_or_invalid_collision_geometry_is_an_error_naming_the_link() {
     for (geometry, want) in [
         (
             r#"<mesh filename="arm.stl"/>"#,
-            "mesh 'arm.stl' is not supported",
+            "mesh 'arm.stl' (resolved to arm.stl): cannot read arm.stl",
         ),
         (r#"<box size="0.1 -0.1 0.1"/>"#, "box size must be positive"),
         (

@@ -4,7 +4,9 @@
 
 use std::any::Any;
 
-use flexjoint_rapier::{link_colliders, urdf_path, ContactProbe, RapierConfig, RapierPlant};
+use flexjoint_rapier::{
+    link_colliders_with, urdf_path, ContactProbe, MeshOptions, RapierConfig, RapierPlant,
+};
 use nalgebra::DVector;
 use serde_json::json;
 
@@ -38,8 +40,15 @@ impl PlantKind for RapierPlantKind {
         let source = ctx.source;
         let urdf_file = urdf_path(ctx.robot_path).in_file(source)?;
         let urdf = flexjoint_model::read_input_file(&urdf_file, "URDF")?;
-        let colliders = link_colliders(&ctx.robot.model, &urdf, &urdf_file.display().to_string())
-            .in_file(source)?;
+        // mesh URIs through the robot file's `packages`, its `mesh_collision` choice
+        let meshes = MeshOptions::for_robot_file(ctx.robot_path).in_file(source)?;
+        let colliders = link_colliders_with(
+            &ctx.robot.model,
+            &urdf,
+            &urdf_file.display().to_string(),
+            &meshes,
+        )
+        .in_file(source)?;
         let plant = RapierPlant::new(
             ctx.robot,
             colliders,
