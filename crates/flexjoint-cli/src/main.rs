@@ -15,7 +15,10 @@
 //! - `flexjoint bench --robot FILE [--samples N] [--json]`: time per call of
 //!   the dynamics algorithms; `flexjoint bench --scenario FILE [--runs N]
 //!   [--json]`: time per control period by component, real-time factor and
-//!   integrator accuracy of a scenario.
+//!   integrator accuracy of a scenario;
+//! - `flexjoint robot init URDF --out FILE [--rigid]`: write a robot file
+//!   with documented default joint data, each to be replaced by measured
+//!   data (docs/robots.md).
 //!
 //! Bad input (unreadable or invalid file, wrong option values) prints one
 //! line `error: ...` to stderr and exits with code 2; a runtime failure
@@ -29,6 +32,7 @@ mod check;
 mod error;
 mod identify;
 mod inspect;
+mod robot;
 mod run;
 mod table;
 
@@ -66,6 +70,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Time rnea, crba, coriolis_matrix and regressor at random states (median ns per call).
     Bench(bench::BenchArgs),
+    /// Robot files: `robot init URDF --out FILE [--rigid]` writes one with default joint data.
+    Robot(robot::RobotArgs),
 }
 
 fn main() -> ExitCode {
@@ -85,6 +91,7 @@ fn main() -> ExitCode {
         Command::Identify(a) => identify::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Robot(a) => robot::run(a),
     };
     let result = result.and_then(
         |out| match std::io::stdout().lock().write_all(out.as_bytes()) {

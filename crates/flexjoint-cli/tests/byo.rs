@@ -113,3 +113,209 @@ fn repair_and_massless_links_are_warnings_one_line_each() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+fn arm6() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/arm6")
+}
+
+#[test]
+fn robot_init_writes_a_file_that_check_and_run_accept() {
+    let d = dir("byo-init");
+    let urdf = arm6().join("arm6_description/urdf/arm6.urdf");
+    let out_file = d.join("robot/arm6.toml");
+    let _ = std::fs::remove_file(&out_file);
+    let out = run(&[
+        "robot",
+        "init",
+        urdf.to_str().unwrap(),
+        "--out",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&out_file).unwrap();
+    // every joint value is marked, the package directory is found
+    assert_eq!(
+        text.matches("to be replaced by measured data").count(),
+        6 * 5
+    );
+    assert!(text.contains("packages = { arm6_description = "), "{text}");
+    let robot = flexjoint_model::Robot::from_file(&out_file).unwrap();
+    assert_eq!(robot.model.dof(), 6);
+    for (j, p) in robot.joints.iter().enumerate() {
+        // N^2 J = M_jj(q0) and K = M_jj(q0) (2 pi 10 Hz)^2
+        let n2j = p.gear_ratio * p.gear_ratio * p.motor_inertia;
+        let k = p.stiffness().unwrap();
+        let w = 2.0 * std::f64::consts::PI * 10.0;
+        assert!((k / n2j - w * w).abs() < 1e-9 * w * w, "joint {j}");
+        assert_eq!(p.gear_ratio, 100.0);
+    }
+    // the shipped file is this output
+    let shipped = std::fs::read_to_string(arm6().join("arm6.toml")).unwrap();
+    let strip = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with("urdf =") && !l.starts_with("packages ="))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(strip(&text), strip(&shipped));
+    // a scenario on the written file: check and run
+    write(
+        &d,
+        "robot/scenario.toml",
+        "robot = \"arm6.toml\"\nduration = 0.2\ncontrol_rate_hz = 1000.0\n[integrator]\nkind = \"rk4\"\nstep = 2.5e-4\n[trajectory]\nkind = \"sinusoid\"\namplitude = 0.1\nfrequency_hz = 0.5\n[controller]\nkind = \"exact\"\nomega = 15.0\n",
+    );
+    let scenario = d.join("robot/scenario.toml");
+    let out = run(&["check", scenario.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let run_dir = d.join("run");
+    let out = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        run_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // a second init does not overwrite, --rigid writes rigid joints
+    let out = run(&[
+        "robot",
+        "init",
+        urdf.to_str().unwrap(),
+        "--out",
+        out_file.to_str().unwrap(),
+    ]);
+    assert_input_error(&out, &["exists", "--force"]);
+    let out = run(&[
+        "robot",
+        "init",
+        urdf.to_str().unwrap(),
+        "--out",
+        out_file.to_str().unwrap(),
+        "--rigid",
+        "--force",
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let robot = flexjoint_model::Robot::from_file(&out_file).unwrap();
+    assert!(robot.joints.iter().all(|p| !p.is_elastic()));
+}
+
+#[test]
+fn robot_init_refuses_bad_input_with_one_line() {
+    let d = dir("byo-init-bad");
+    let out = run(&[
+        "robot",
+        "init",
+        d.join("none.urdf").to_str().unwrap(),
+        "--out",
+        d.join("r.toml").to_str().unwrap(),
+    ]);
+    assert_input_error(&out, &["none.urdf"]);
+    let f = write(&d, "hand.urdf", &hand_urdf());
+    let out = run(&[
+        "robot",
+        "init",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("r.toml").to_str().unwrap(),
+    ]);
+    assert_input_error(&out, &["link 'finger'", "--repair-inertia"]);
+    let out = run(&[
+        "robot",
+        "init",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("r.toml").to_str().unwrap(),
+        "--repair-inertia",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(d.join("r.toml")).unwrap();
+    assert!(text.contains("repair_inertia = true"));
+    assert_eq!(
+        flexjoint_model::Robot::from_file(d.join("r.toml"))
+            .unwrap()
+            .model
+            .dof(),
+        4
+    );
+}
+
+#[test]
+fn the_shipped_mesh_robot_runs_its_scenarios_and_bad_meshes_exit_2() {
+    let exact = arm6().join("scenarios/exact.toml");
+    let contact = arm6().join("scenarios/contact.toml");
+    for s in [&exact, &contact] {
+        let out = run(&["check", s.to_str().unwrap()]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    }
+    let d = dir("byo-arm6-run");
+    let out = run(&[
+        "run",
+        contact.to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert!(
+        summary["contact"]["max_force_n"].as_f64().unwrap() > 0.5,
+        "{summary}"
+    );
+    // a copy of the robot whose package points nowhere: one line, exit 2
+    let b = dir("byo-arm6-bad");
+    let urdf = arm6().join("arm6_description/urdf/arm6.urdf");
+    let toml = format!(
+        "urdf = \"{}\"\npackages = {{ arm6_description = \"{}\" }}\n[joints.j1]\nrigid = true\ngear_ratio = 100.0\nmotor_inertia = 1e-5\n",
+        urdf.display(),
+        b.join("nowhere").display()
+    );
+    write(&b, "arm6.toml", &toml);
+    let scenario = std::fs::read_to_string(&contact)
+        .unwrap()
+        .replace("../arm6_rigid.toml", "arm6.toml");
+    let s = write(&b, "contact.toml", &scenario);
+    let out = run(&[
+        "run",
+        s.to_str().unwrap(),
+        "--out",
+        b.join("run").to_str().unwrap(),
+    ]);
+    assert_input_error(
+        &out,
+        &[
+            "link 'link1'",
+            "package://arm6_description/meshes/link1.stl",
+            "nowhere/meshes/link1.stl",
+            "cannot read",
+        ],
+    );
+}

@@ -51,6 +51,7 @@ mod coriolis;
 mod crba;
 mod data;
 mod error;
+mod init;
 mod input;
 mod kinematics;
 pub mod linalg;
@@ -72,6 +73,10 @@ pub use coriolis::coriolis_matrix;
 pub use crba::{crba, mass_matrix_and_bias};
 pub use data::Data;
 pub use error::{InertiaError, ModelError, ValueError};
+pub use init::{
+    init_robot_file, InitOptions, INIT_ELASTIC_FREQUENCY_HZ, INIT_GEAR_RATIO,
+    INIT_REFLECTED_FRACTION,
+};
 pub use input::{read_input_file, read_input_file_with_limit, MAX_INPUT_FILE_BYTES};
 pub use kinematics::{forward_kinematics, kinetic_energy, potential_energy};
 pub use model::{
