@@ -319,3 +319,96 @@ fn the_shipped_mesh_robot_runs_its_scenarios_and_bad_meshes_exit_2() {
         ],
     );
 }
+
+#[test]
+fn every_new_bad_input_is_one_line_and_exit_2() {
+    let d = dir("byo-bad-meshes");
+    std::fs::create_dir_all(d.join("meshes")).unwrap();
+    std::fs::write(
+        d.join("meshes/garbage.stl"),
+        b"solid x\nfacet normal 0 0 1 oops\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("meshes/box.ply"), b"ply\n").unwrap();
+    std::fs::copy(
+        arm6().join("arm6_description/meshes/link1.stl"),
+        d.join("meshes/box.stl"),
+    )
+    .unwrap();
+    let scenario = std::fs::read_to_string(arm6().join("scenarios/contact.toml"))
+        .unwrap()
+        .replace("../arm6_rigid.toml", "robot.toml");
+    let urdf = std::fs::read_to_string(arm6().join("arm6_description/urdf/arm6.urdf")).unwrap();
+    for (k, (mesh, scale, needles)) in [
+        (
+            "meshes/garbage.stl",
+            "",
+            vec!["meshes/garbage.stl", "not a readable mesh"],
+        ),
+        (
+            "meshes/box.ply",
+            "",
+            vec!["meshes/box.ply", "unsupported mesh format"],
+        ),
+        (
+            "meshes/box.stl",
+            " scale=\"1 nan 1\"",
+            vec!["meshes/box.stl", "must be finite and non-zero"],
+        ),
+        (
+            "meshes/none.dae",
+            "",
+            vec!["meshes/none.dae", "cannot read"],
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        // the tool's mesh replaced by a bad one
+        let bad = urdf.replace(
+            "package://arm6_description/meshes/tool_mm.dae\" scale=\"0.001 0.001 0.001\"",
+            &format!("{mesh}\"{scale}"),
+        );
+        assert_ne!(bad, urdf);
+        let sub = d.join(format!("case{k}"));
+        std::fs::create_dir_all(&sub).unwrap();
+        let bad = bad.replace(
+            "package://arm6_description/",
+            &format!("file://{}/", arm6().join("arm6_description").display()),
+        );
+        std::fs::write(d.join(format!("arm6_{k}.urdf")), &bad).unwrap();
+        write(
+            &sub,
+            "robot.toml",
+            &format!("urdf = \"../arm6_{k}.urdf\"\n"),
+        );
+        let s = write(&sub, "contact.toml", &scenario);
+        for cmd in ["check", "run"] {
+            let mut args = vec![cmd, s.to_str().unwrap()];
+            let out_dir = sub.join("run");
+            if cmd == "run" {
+                args.extend(["--out", out_dir.to_str().unwrap()]);
+            }
+            let out = run(&args);
+            let mut all = needles.clone();
+            all.push("link 'link6'");
+            assert_input_error(&out, &all);
+        }
+    }
+    // repair refused: a negative mass is not repairable
+    let f = write(
+        &d,
+        "neg.urdf",
+        &hand_urdf().replace("<mass value=\"0.05\"/>", "<mass value=\"-0.05\"/>"),
+    );
+    let out = run(&[
+        "inspect",
+        f.to_str().unwrap(),
+        "--q=0,0,0,0",
+        "--repair-inertia",
+    ]);
+    assert_input_error(
+        &out,
+        &["link 'finger'", "negative mass -0.05", "not repairable"],
+    );
+}
