@@ -41,6 +41,8 @@ pub fn run(a: &CheckArgs) -> Result<CheckOutcome, CliError> {
     crate::run::check_run_size(&scenario, &shown, a.allow_large)?;
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
+    // the loader's warnings (massless links, repaired inertias), one line each on stderr
+    crate::args::report_warnings(built.robot.model.warnings(), false)?;
     let findings = flexjoint_scenario::check(&mut built);
     let errors = findings
         .iter()

@@ -205,6 +205,8 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
     crate::args::prepare_out_dir("--out", &a.out)?;
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
+    // the loader's warnings (massless links, repaired inertias), one line each on stderr
+    crate::args::report_warnings(built.robot.model.warnings(), false)?;
     check_output_size(&built, &shown, &a.max_output_gb, a.allow_large)?;
     let stop = stop_on_signals()?;
     let mut progress = Progress::new();

@@ -412,3 +412,35 @@ fn every_new_bad_input_is_one_line_and_exit_2() {
         &["link 'finger'", "negative mass -0.05", "not repairable"],
     );
 }
+
+#[test]
+fn check_and_run_show_the_loader_warnings_of_the_robot_file() {
+    let d = dir("byo-run-warnings");
+    write(&d, "hand.urdf", &hand_urdf());
+    let mut toml = String::from("urdf = \"hand.urdf\"\nrepair_inertia = true\n");
+    for j in ["wrist_x", "wrist_y", "wrist_z", "finger_j"] {
+        toml +=
+            &format!("[joints.{j}]\nstiffness = 50.0\ngear_ratio = 10.0\nmotor_inertia = 1e-5\n");
+    }
+    write(&d, "hand.toml", &toml);
+    let s = write(
+        &d,
+        "s.toml",
+        "robot = \"hand.toml\"\nduration = 0.05\ncontrol_rate_hz = 1000.0\n[integrator]\nkind = \"rk4\"\nstep = 1e-3\n[trajectory]\nkind = \"sinusoid\"\namplitude = 0.0\nfrequency_hz = 0.5\n[controller]\nkind = \"exact\"\nomega = 10.0\n",
+    );
+    let out_dir = d.join("run");
+    let out = run(&[
+        "run",
+        s.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert_eq!(warnings.len(), 3, "{err}");
+    assert!(
+        warnings[0].contains("link 'finger': inertia repaired"),
+        "{err}"
+    );
+}
