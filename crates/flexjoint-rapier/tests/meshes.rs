@@ -333,6 +333,13 @@ fn every_unusable_mesh_is_one_line_naming_link_uri_and_path() {
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
     )
     .unwrap();
+    std::fs::write(d.join("meshes/garbage.obj"), b"v 1 2\nf 1 2 9\n\xff\xfe").unwrap();
+    std::fs::write(
+        d.join("meshes/garbage.dae"),
+        b"<COLLADA><library_geometries><geometry><mesh><source>",
+    )
+    .unwrap();
+    std::fs::write(d.join("meshes/empty.stl"), b"").unwrap();
     let options = MeshOptions {
         urdf_dir: d.path().to_path_buf(),
         ..MeshOptions::default()
@@ -357,6 +364,17 @@ fn every_unusable_mesh_is_one_line_naming_link_uri_and_path() {
                 "not a readable mesh".to_owned(),
             ],
         ),
+        (
+            "meshes/garbage.obj",
+            "1 1 1",
+            vec![path("meshes/garbage.obj")],
+        ),
+        (
+            "meshes/garbage.dae",
+            "1 1 1",
+            vec![path("meshes/garbage.dae")],
+        ),
+        ("meshes/empty.stl", "1 1 1", vec![path("meshes/empty.stl")]),
         (
             "meshes/box.ply",
             "1 1 1",
