@@ -502,3 +502,23 @@ fn mimic_joints_are_refused_naming_the_joint() {
     assert_eq!(m.dof(), 2);
     check_dynamics(&m);
 }
+
+#[test]
+fn the_mesh_robot_loads_with_its_package_uris_and_is_consistent() {
+    // collision and visual meshes (STL, OBJ, COLLADA with scale) named by
+    // package:// URIs play no part in the rigid-body model
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/arm6/arm6_description/urdf/arm6.urdf"
+    );
+    let m = Model::from_urdf_file(path).unwrap();
+    assert_eq!(m.dof(), 6);
+    assert!(m.warnings().is_empty());
+    check_dynamics(&m);
+    let r = flexjoint_model::Robot::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../robots/arm6/arm6.toml"
+    ))
+    .unwrap();
+    assert!(r.joints.iter().all(flexjoint_core::JointParams::is_elastic));
+}
