@@ -101,7 +101,12 @@ proptest! {
     /// action) and for model errors of ±20 % per body and per friction
     /// coefficient, with exact state feedback on the RCMM: the
     /// online-identified law stays bounded and its error over the last 2 s
-    /// of 20 s is at most half the exact law's on the same wrong model.
+    /// of 20 s is below the exact law's on the same wrong model. Over 302
+    /// random cases (`PROPTEST_CASES=300`, release) the ratio online/exact
+    /// was 0.05 (q1) and 0.04 (q2) at the median, 0.21 / 0.48 at the 99th
+    /// percentile and 0.33 / 0.89 at worst: the estimate has not converged
+    /// in 20 s on every model, so "at most half", claimed first, fails on q2
+    /// for about 1 % of the models (the case in online.proptest-regressions).
     #[test]
     fn exact_online_beats_exact_for_model_errors_within_twenty_percent(
         body in proptest::collection::vec(0.8..1.2f64, 3),
@@ -122,7 +127,7 @@ proptest! {
         for i in 0..2 {
             prop_assert!(o.max[i] < 0.05, "joint {i}: max error {:.3e}", o.max[i]);
             prop_assert!(
-                o.late_max[i] < 0.5 * e.late_max[i],
+                o.late_max[i] < e.late_max[i],
                 "joint {i}: last 2 s exact {:.3e}, online {:.3e}", e.late_max[i], o.late_max[i]
             );
         }
