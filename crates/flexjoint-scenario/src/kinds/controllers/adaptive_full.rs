@@ -11,6 +11,7 @@ use flexjoint_model::Robot;
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
+use super::exact_online::{filter_hz, memory, torque_std};
 use super::{reference, yes};
 use crate::kinds::{AdaptedCoordinates, BuildContext, CheckContext, ControllerKind};
 use crate::per_joint::PerJoint;
@@ -81,15 +82,6 @@ pub struct FullAdaptiveConfig {
 
 fn min_eigenvalue() -> f64 {
     0.01
-}
-fn filter_hz() -> f64 {
-    5.0
-}
-fn memory() -> f64 {
-    20.0
-}
-fn torque_std() -> PerJoint {
-    PerJoint::All(0.01)
 }
 
 /// `[controller] kind = "adaptive_composite"`: the keys of

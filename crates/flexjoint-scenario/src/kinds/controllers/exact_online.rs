@@ -77,16 +77,17 @@ pub struct ExactOnlineConfig {
     pub commit_period: f64,
 }
 
-fn filter_hz() -> f64 {
+// the online estimator's defaults, shared with `kind = "adaptive_composite"`
+pub(super) fn filter_hz() -> f64 {
     5.0
 }
-fn memory() -> f64 {
+pub(super) fn memory() -> f64 {
     20.0
 }
 fn prior_relative() -> f64 {
     0.3
 }
-fn torque_std() -> PerJoint {
+pub(super) fn torque_std() -> PerJoint {
     PerJoint::All(0.01)
 }
 fn warmup() -> f64 {
