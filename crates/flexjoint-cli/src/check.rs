@@ -18,6 +18,10 @@ pub struct CheckArgs {
     /// 1e10 integrator steps; docs/simulation.md).
     #[arg(long)]
     pub allow_large: bool,
+    /// Turn the robot loader's warnings (massless links, repaired
+    /// inertias) into errors (exit 2).
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// What `check` found: the text to print and whether an error-level
@@ -42,7 +46,7 @@ pub fn run(a: &CheckArgs) -> Result<CheckOutcome, CliError> {
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
     // the loader's warnings (massless links, repaired inertias), one line each on stderr
-    crate::args::report_warnings(built.robot.model.warnings(), false)?;
+    crate::args::report_warnings(built.robot.model.warnings(), a.strict)?;
     let findings = flexjoint_scenario::check(&mut built);
     let errors = findings
         .iter()

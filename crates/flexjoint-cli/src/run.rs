@@ -31,6 +31,10 @@ pub struct RunArgs {
     /// without `--allow-large`.
     #[arg(long, value_name = "GB", default_value = "20")]
     pub max_output_gb: String,
+    /// Turn the robot loader's warnings (massless links, repaired
+    /// inertias) into errors (exit 2).
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// Average bytes of one trace.csv value with its separator: the shortest
@@ -206,7 +210,7 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
     let mut built = flexjoint_scenario::build(scenario, &dir, &shown)
         .map_err(|e| CliError::Input(e.to_string()))?;
     // the loader's warnings (massless links, repaired inertias), one line each on stderr
-    crate::args::report_warnings(built.robot.model.warnings(), false)?;
+    crate::args::report_warnings(built.robot.model.warnings(), a.strict)?;
     check_output_size(&built, &shown, &a.max_output_gb, a.allow_large)?;
     let stop = stop_on_signals()?;
     let mut progress = Progress::new();

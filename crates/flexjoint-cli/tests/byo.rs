@@ -443,4 +443,15 @@ fn check_and_run_show_the_loader_warnings_of_the_robot_file() {
         warnings[0].contains("link 'finger': inertia repaired"),
         "{err}"
     );
+    // --strict on check and run: the first warning is an error, exit 2
+    let out = run(&["check", s.to_str().unwrap(), "--strict"]);
+    assert_input_error(&out, &["finger", "--strict makes it an error"]);
+    let out = run(&[
+        "run",
+        s.to_str().unwrap(),
+        "--out",
+        d.join("strict").to_str().unwrap(),
+        "--strict",
+    ]);
+    assert_input_error(&out, &["finger", "--strict makes it an error"]);
 }
