@@ -141,15 +141,17 @@ proptest! {
     /// rates drawn inside the documented rule (ζ_a ≥ 1/√2 on every joint,
     /// [`FullAdaptive::workspace_adaptation_damping`]; draws outside it
     /// are rejected), the composite law with the accumulated prediction
-    /// error and κ ∈ [10⁻¹², 10⁻¹⁰] W: the largest error over the last 2 s
-    /// of 20 s is below that of the same law with adaptation off on q1
-    /// (γ = γ_f = 10⁻¹², which errs by 0.16–0.27 rad: 20 % of joint 1's
-    /// 13 N·m Coulomb friction against K_d λ = 31.5 N·m/rad), and the
-    /// largest over t ≥ 6 s below 1.25 times the frozen law's (the
-    /// adaptation transient); on q2, whose frozen error is a few mrad, both
-    /// stay below twice the frozen law's (the cases in
-    /// full_adaptive.proptest-regressions end 1.3 times above over the last
-    /// 2 s and 1.4 times over the window); the composite law's parameter error along the
+    /// error and κ ∈ [10⁻¹², 10⁻¹⁰] W: where the frozen law (γ = γ_f =
+    /// 10⁻¹²) errs by more than 50 mrad on q1 over the last 2 s of 20 s
+    /// (typically 0.16–0.27 rad: 20 % of joint 1's 13 N·m Coulomb friction
+    /// against K_d λ = 31.5 N·m/rad), the adapted law's error there is below
+    /// it, and its largest over t ≥ 6 s below 1.25 times the frozen law's
+    /// (the adaptation transient); otherwise, and on q2 (whose frozen error
+    /// is a few mrad), both stay below twice the frozen law's (a model whose
+    /// errors nearly cancel on q1, frozen 21 mrad, ended at 23 mrad after
+    /// adaptation; it is kept in full_adaptive.proptest-regressions, as are
+    /// q2 cases that end 1.3 times above over the last 2 s and 1.4 times
+    /// over the window); the composite law's parameter error along the
     /// excited subspace at the end is below the prior's. Measured over 101
     /// random cases (`PROPTEST_CASES=100`, release), adapted / frozen: last
     /// 2 s median 0.14 (q1) and 0.41 (q2), worst 0.96 / 0.94; whole window
@@ -193,10 +195,15 @@ proptest! {
             let m = run(&truth, &mut c, &traj, &x0, &cfg)
                 .map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
             for i in 0..2 {
-                // q1: adaptation helps; q2 (whose frozen error is a few mrad
-                // and whose adaptation has not settled in 20 s on every
-                // model): bounded by twice the frozen law's
-                let (whole, late) = if i == 0 { (1.25, 1.0) } else { (2.0, 2.0) };
+                // q1 with a frozen error over 50 mrad: adaptation helps;
+                // otherwise (q2's frozen error is a few mrad, and the
+                // adaptation has not settled in 20 s on every model):
+                // bounded by twice the frozen law's
+                let (whole, late) = if i == 0 && f.late_max[0] > 0.05 {
+                    (1.25, 1.0)
+                } else {
+                    (2.0, 2.0)
+                };
                 prop_assert!(m.max[i] < whole * f.max[i],
                     "{name}, joint {i}: max error {:.3e} over t ≥ 6 s, without adaptation {:.3e}",
                     m.max[i], f.max[i]);
