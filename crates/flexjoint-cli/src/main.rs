@@ -18,7 +18,10 @@
 //!   integrator accuracy of a scenario;
 //! - `flexjoint robot init URDF --out FILE [--rigid]`: write a robot file
 //!   with documented default joint data, each to be replaced by measured
-//!   data (docs/robots.md).
+//!   data (docs/robots.md);
+//! - `flexjoint view DIR --out FILE.rrd [--spawn]`: a Rerun recording of a
+//!   run folder (`flexjoint run ... --rerun FILE.rrd` writes one with the
+//!   run); needs the `rerun` feature (docs/viewing.md).
 //!
 //! Bad input (unreadable or invalid file, wrong option values) prints one
 //! line `error: ...` to stderr and exits with code 2; a runtime failure
@@ -36,6 +39,7 @@ mod robot;
 mod run;
 mod sweep;
 mod table;
+mod view;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -75,6 +79,8 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Robot files: `robot init URDF --out FILE [--rigid]` writes one with default joint data.
     Robot(robot::RobotArgs),
+    /// Turn a run folder (trace.csv and its scenario) into a Rerun recording: `view DIR --out FILE.rrd` or `--spawn` (needs the `rerun` feature).
+    View(view::ViewArgs),
 }
 
 fn main() -> ExitCode {
@@ -96,6 +102,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Robot(a) => robot::run(a),
+        Command::View(a) => view::run(a),
     };
     let result = result.and_then(
         |out| match std::io::stdout().lock().write_all(out.as_bytes()) {

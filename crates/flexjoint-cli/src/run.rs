@@ -35,6 +35,13 @@ pub struct RunArgs {
     /// inertias) into errors (exit 2).
     #[arg(long)]
     pub strict: bool,
+    /// Also write a Rerun recording of the run to FILE (.rrd) once it is
+    /// done; needs a build with the `rerun` feature (docs/viewing.md).
+    #[arg(long, value_name = "FILE")]
+    pub rerun: Option<PathBuf>,
+    /// Open the run in a Rerun viewer (`rerun` on PATH) once it is done.
+    #[arg(long)]
+    pub rerun_spawn: bool,
 }
 
 /// Average bytes of one trace.csv value with its separator: the shortest
@@ -212,6 +219,10 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
     // the loader's warnings (massless links, repaired inertias), one line each on stderr
     crate::args::report_warnings(built.robot.model.warnings(), a.strict)?;
     check_output_size(&built, &shown, &a.max_output_gb, a.allow_large)?;
+    let recording = a.rerun.is_some() || a.rerun_spawn;
+    if recording {
+        crate::view::check(a.rerun.as_deref(), a.rerun_spawn)?;
+    }
     let stop = stop_on_signals()?;
     let mut progress = Progress::new();
     let folder = flexjoint_scenario::run_to_folder(
@@ -234,6 +245,16 @@ pub fn run(a: &RunArgs) -> Result<String, CliError> {
     let mut report = String::new();
     for p in written {
         report.push_str(&format!("wrote {}\n", p.display()));
+    }
+    if recording {
+        // from the files just written, as `flexjoint view` does
+        let data = flexjoint_rerun::RunData::load(&a.scenario, &a.set, &a.out.join("trace.csv"))
+            .map_err(crate::view::cli_error)?;
+        report.push_str(&crate::view::record(
+            &data,
+            a.rerun.as_deref(),
+            a.rerun_spawn,
+        )?);
     }
     report.push_str(&format!(
         "{}: {} samples, {:.3} s simulated in {:.3} s wall ({:.0}× real time)\n",
