@@ -56,6 +56,8 @@ fn run_and_view_write_recordings() {
         o.to_str().unwrap(),
         "--set",
         "duration=0.5",
+        "--set",
+        "metrics.after_s=0.2",
         "--rerun",
         rrd.to_str().unwrap(),
     ]);
@@ -78,6 +80,8 @@ fn run_and_view_write_recordings() {
         o.to_str().unwrap(),
         "--set",
         "duration=0.5",
+        "--set",
+        "metrics.after_s=0.2",
         "--out",
         again.to_str().unwrap(),
     ]);

@@ -289,7 +289,7 @@ fn log_environment(rec: &RecordingStream, data: &RunData) -> Result<(), Error> {
         rec.log_static(
             "world/environment/tissue",
             &Boxes3D::from_half_sizes([[hw, hw, hd]])
-                .with_colors([Color::from_unmultiplied_rgba(230, 140, 140, 160)])
+                .with_colors([Color::from_unmultiplied_rgba(230, 140, 140, 90)])
                 .with_fill_mode(rerun::FillMode::Solid),
         )
         .map_err(sdk)?;
@@ -321,7 +321,9 @@ fn log_environment(rec: &RecordingStream, data: &RunData) -> Result<(), Error> {
                 match contact {
                     Some(p) if *f > 0.0 => {
                         points.push(f3(&p));
-                        vectors.push(f3(&(normal * (*f * FORCE_ARROW_M_PER_N))));
+                        // the instrument's force on the tissue (into it), so that the arrow
+                        // is not hidden inside the instrument
+                        vectors.push(f3(&(-normal * (*f * FORCE_ARROW_M_PER_N))));
                         counts.push(1);
                     }
                     _ => counts.push(0),
@@ -330,7 +332,9 @@ fn log_environment(rec: &RecordingStream, data: &RunData) -> Result<(), Error> {
             let time = || TimeColumn::new_duration_secs(TIMELINE, data.trace.t.iter().copied());
             rec.log_static(
                 "world/environment/contact/force",
-                &Arrows3D::update_fields().with_colors([Color::from_rgb(230, 40, 40)]),
+                &Arrows3D::update_fields()
+                    .with_colors([Color::from_rgb(230, 30, 30)])
+                    .with_radii([0.0015]),
             )
             .map_err(sdk)?;
             rec.send_columns(
