@@ -202,9 +202,9 @@ fn the_tissue_scenario_records_the_contact_force() {
             assert_eq!(arrows[k].1.len(), 1, "one arrow at t = {}", data.trace.t[k]);
             let v = arrows[k].1[0];
             let v = Vector3::new(f64::from(v.x()), f64::from(v.y()), f64::from(v.z()));
-            // along the outward normal, 0.01 m per newton
+            // the instrument's force on the tissue: into it, 0.01 m per newton
             assert!(
-                (v - normal * f * 0.01).norm() < 1e-6,
+                (v + normal * f * 0.01).norm() < 1e-6,
                 "arrow {v:?} for {f} N"
             );
             let p = points[k].1[0];
