@@ -142,6 +142,16 @@ pub fn write_recording(data: &RunData, sink: &Sink) -> Result<RecordingStats, Er
     }
 }
 
+/// Every data chunk of the recording at `path`, decoded (to read a
+/// recording back; the `rerun` feature).
+///
+/// # Errors
+/// [`Error::Input`] when the file cannot be read or is not a recording.
+#[cfg(feature = "rerun")]
+pub fn read_chunks(path: &Path) -> Result<Vec<rerun::log::Chunk>, Error> {
+    log::read_chunks(path)
+}
+
 /// The scenario file a run folder was written from: the `scenario` entry
 /// of its summary.json (the path as given to `flexjoint run`, relative to
 /// the directory it ran in).

@@ -55,6 +55,24 @@ fn transform(p: &Pose) -> Transform3D {
     Transform3D::from_translation_rotation(f3(&p.translation), quat(&p.rotation))
 }
 
+/// Every data chunk of the recording at `path` (the rrd decoder).
+pub(crate) fn read_chunks(path: &std::path::Path) -> Result<Vec<rerun::log::Chunk>, Error> {
+    let shown = path.display();
+    let file =
+        std::fs::File::open(path).map_err(|e| Error::Input(format!("cannot read {shown}: {e}")))?;
+    let mut out = Vec::new();
+    for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
+        let msg = msg.map_err(|e| Error::Input(format!("{shown}: not a Rerun recording: {e}")))?;
+        if let rerun::log::LogMsg::ArrowMsg(_, m) = msg {
+            out.push(
+                rerun::log::Chunk::from_arrow_msg(&m)
+                    .map_err(|e| Error::Input(format!("{shown}: bad chunk: {e}")))?,
+            );
+        }
+    }
+    Ok(out)
+}
+
 pub(crate) fn write(data: &RunData, sink: &Sink) -> Result<RecordingStats, Error> {
     let builder = RecordingStreamBuilder::new("flexjoint");
     let rec = match sink {

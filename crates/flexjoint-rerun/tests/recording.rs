@@ -11,8 +11,7 @@ use flexjoint_model::{forward_kinematics, Data};
 use flexjoint_rerun::{write_run_folder, RunData, Sink};
 use flexjoint_testkit::TempDir;
 use nalgebra::{DVector, UnitQuaternion, Vector3};
-use re_log_encoding::DecoderApp;
-use rerun::log::{Chunk, LogMsg};
+use rerun::log::Chunk;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -28,14 +27,7 @@ fn run(scenario: &Path, set: &[String], dir: &Path) {
 
 /// Every chunk of a recording.
 fn chunks(path: &Path) -> Vec<Chunk> {
-    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
-    let mut out = Vec::new();
-    for msg in DecoderApp::decode_lazy(file) {
-        if let LogMsg::ArrowMsg(_, m) = msg.unwrap() {
-            out.push(Chunk::from_arrow_msg(&m).unwrap());
-        }
-    }
-    out
+    flexjoint_rerun::read_chunks(path).unwrap()
 }
 
 /// `(sim_time ns, value)` of one component of one entity, in time order.
