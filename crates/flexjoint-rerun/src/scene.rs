@@ -260,8 +260,16 @@ impl RobotScene {
             .collect();
         let mut links = Vec::new();
         let mut queue = vec![(root.name.as_str(), None::<usize>)];
+        let mut seen = std::collections::HashSet::new();
         while let Some((name, parent)) = queue.pop() {
-            let link = by_name[name];
+            if !seen.insert(name) {
+                return Err(Error::Input(format!(
+                    "{source}: link '{name}' is reached twice: the joints do not form a tree"
+                )));
+            }
+            let Some(link) = by_name.get(name) else {
+                continue;
+            };
             let (joint, origin, motion) = match parent_joint.get(name) {
                 None => (None, Pose::IDENTITY, JointMotion::Fixed),
                 Some(j) => {
