@@ -68,12 +68,14 @@ pub use robustness::{
     runs_csv, summarize, LawSummary, Outcome, SampleRun, Study, StudyLaw, StudySettings,
     ROBUSTNESS_LAWS, ROBUSTNESS_MAX_ABS_Q, ROBUSTNESS_SPREAD_PERCENT,
 };
-pub use run::{run, run_recorded, run_recorded_until, summary, write_outputs, RunOutput};
+pub use run::{
+    run, run_recorded, run_recorded_until, run_until, summary, write_outputs, RunOutput,
+};
 pub use stream::{run_streaming, run_to_folder, FolderRun, PLOT_POINTS};
 pub use summary::{ContactMetrics, Metrics, ObserverMetrics, PortMetrics, Stats};
 pub use sweep::{
-    metric_names, run_sweep, Distribution, MetricSummary, RandomKey, RunRecord, Sweep, SweepReport,
-    SweepRun, MAX_SWEEP_RUNS,
+    finish_sweep, metric_names, pending_runs, record_path, run_sweep, write_record, Distribution,
+    MetricSummary, RandomKey, RunRecord, Sweep, SweepReport, SweepRun, MAX_SWEEP_RUNS,
 };
 pub use trace::{quantity, ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};
 

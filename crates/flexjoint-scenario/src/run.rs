@@ -90,6 +90,21 @@ impl Recorder for WithProgress<'_> {
 /// [`ScenarioError::InitialState`] if the initial state is rejected; simulation
 /// failures are returned inside [`RunOutput::error`] with the trace so far.
 pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput, ScenarioError> {
+    run_until(built, progress, None)
+}
+
+/// [`run`] that stops at the next sample once `stop` is set (the run then
+/// ends with [`SimError::Interrupted`] and its trace up to that sample);
+/// `progress` may set it, which lets a caller poll for an interrupt
+/// (the Python package checks for Ctrl-C there).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_until(
+    built: &mut Built,
+    progress: &mut dyn FnMut(f64),
+    stop: Option<&AtomicBool>,
+) -> Result<RunOutput, ScenarioError> {
     let total = built.loop_config.periods() + 1;
     let mut trace = Trace::new(
         &built.robot.model,
@@ -110,7 +125,7 @@ pub fn run(built: &mut Built, progress: &mut dyn FnMut(f64)) -> Result<RunOutput
             total,
             progress,
         };
-        run_recorded(built, &mut rec)?
+        run_recorded_until(built, &mut rec, stop)?
     };
     let wall_time_s = start.elapsed().as_secs_f64();
     let mut metrics = Metrics::compute(&trace, built.scenario.metrics.after_s);

@@ -540,15 +540,104 @@ pub struct SweepReport {
     pub written: Vec<PathBuf>,
 }
 
+impl Sweep {
+    /// Checks the sweep before any run starts: the base scenario with the
+    /// fixed overrides must read, and the first run must build (a key or
+    /// value that no component accepts is a mistake in the sweep file, not
+    /// a result). Returns the robot's joint names, which name the metrics
+    /// ([`metric_names`]).
+    ///
+    /// # Errors
+    /// [`ScenarioError`] naming the sweep file.
+    pub fn prepare(&self) -> Result<Vec<String>, ScenarioError> {
+        let shown = self.file.display().to_string();
+        let fixed: Vec<String> = self
+            .set
+            .iter()
+            .map(|(k, v)| format!("{k}={}", value_text(v)))
+            .collect();
+        let (base, base_dir) = Scenario::from_file(&self.scenario, &fixed)
+            .map_err(|e| ScenarioError::invalid(&shown, "scenario", e.to_string()))?;
+        let robot = flexjoint_model::Robot::from_file(base_dir.join(&base.robot))?;
+        if let Some(first) = self.runs().first() {
+            let scenario_shown = self.scenario.display().to_string();
+            Scenario::from_file(&self.scenario, &first.overrides)
+                .and_then(|(s, dir)| build(s, &dir, &scenario_shown))
+                .map_err(|e| ScenarioError::invalid(&shown, "scenario", e.to_string()))?;
+        }
+        Ok(robot.model.joint_names().map(str::to_owned).collect())
+    }
+
+    /// Builds and runs one run of the sweep and returns its record (a run
+    /// that diverges or whose parameters a component refuses is a record
+    /// with that status). With `keep_traces` the run folder is written to
+    /// `out/runs/<id>/`. `joints` as [`Sweep::prepare`] returns them; `stop`
+    /// interrupts the run at its next sample (status `interrupted`, which
+    /// [`write_record`] refuses to record).
+    #[must_use]
+    pub fn run_one(
+        &self,
+        run: &SweepRun,
+        joints: &[String],
+        out: &Path,
+        stop: Option<&AtomicBool>,
+    ) -> RunRecord {
+        run_one(self, run, joints, &out.join("runs"), stop)
+    }
+}
+
+/// The file that holds the record of run `id` of a sweep written to `out`.
+#[must_use]
+pub fn record_path(out: &Path, id: &str) -> PathBuf {
+    out.join("runs").join(format!("{id}.json"))
+}
+
+/// Writes `record` as `out/runs/<id>.json`, whole or not at all (the file
+/// whose presence marks the run finished). Interrupted runs are not
+/// recorded: they run again when the sweep resumes, so this returns
+/// `Ok(None)` for them.
+///
+/// # Errors
+/// [`ScenarioError::Output`] when the file cannot be written.
+pub fn write_record(out: &Path, record: &RunRecord) -> Result<Option<PathBuf>, ScenarioError> {
+    if record.status == RunStatus::Interrupted.as_str() {
+        return Ok(None);
+    }
+    let dir = out.join("runs");
+    std::fs::create_dir_all(&dir).map_err(|e| ScenarioError::output(&dir, e))?;
+    let path = record_path(out, &record.id);
+    let text = serde_json::to_string_pretty(record).unwrap_or_default();
+    crate::atomic::write_atomically(&path, |w| std::io::Write::write_all(w, text.as_bytes()))
+        .map_err(|e| ScenarioError::output(&path, e))?;
+    Ok(Some(path))
+}
+
+/// The runs of `sweep` whose record is not yet in `out` (in expansion
+/// order): what a resumed sweep still has to run.
+#[must_use]
+pub fn pending_runs(sweep: &Sweep, out: &Path) -> Vec<SweepRun> {
+    sweep
+        .runs()
+        .into_iter()
+        .filter(|r| !record_path(out, &r.id).is_file())
+        .collect()
+}
+
 /// Runs the sweep into `out`: each finished run becomes
 /// `out/runs/<id>.json` (written atomically; with `keep_traces` also the
 /// run folder `out/runs/<id>/`), then `out/results.csv`, `out/sweep.json`
 /// and the figures are written from every run file found, including those
-/// of earlier invocations. Runs whose file exists are skipped, so rerunning
-/// the same command resumes an interrupted sweep. `jobs` worker threads;
-/// `progress(done, total)` after each run. When `stop` is set, no new run
-/// starts and the runs in flight are dropped (they stop at their next
-/// sample); the outputs are still written from the finished ones.
+/// of earlier invocations ([`finish_sweep`]). Runs whose file exists are
+/// skipped, so rerunning the same command resumes an interrupted sweep.
+/// `jobs` worker threads; `progress(done, total)` after each run. When
+/// `stop` is set, no new run starts and the runs in flight are dropped
+/// (they stop at their next sample); the outputs are still written from
+/// the finished ones.
+///
+/// The same pieces ([`Sweep::prepare`], [`pending_runs`],
+/// [`Sweep::run_one`], [`write_record`], [`finish_sweep`]) let another
+/// executor (the Python package's Ray backend) run the records elsewhere
+/// and write the same outputs.
 ///
 /// # Errors
 /// [`ScenarioError`] when the base scenario with the fixed overrides does
@@ -562,33 +651,11 @@ pub fn run_sweep(
     stop: Option<&AtomicBool>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SweepReport, ScenarioError> {
-    let shown = sweep.file.display().to_string();
-    // the base scenario with the fixed overrides must read
-    let fixed: Vec<String> = sweep
-        .set
-        .iter()
-        .map(|(k, v)| format!("{k}={}", value_text(v)))
-        .collect();
-    let (base, base_dir) = Scenario::from_file(&sweep.scenario, &fixed)
-        .map_err(|e| ScenarioError::invalid(&shown, "scenario", e.to_string()))?;
-    let robot = flexjoint_model::Robot::from_file(base_dir.join(&base.robot))?;
-    let runs = sweep.runs();
-    // the first run must build: a key or value that no component accepts
-    // is a mistake in the sweep file, not a result
-    if let Some(first) = runs.first() {
-        let scenario_shown = sweep.scenario.display().to_string();
-        Scenario::from_file(&sweep.scenario, &first.overrides)
-            .and_then(|(s, dir)| build(s, &dir, &scenario_shown))
-            .map_err(|e| ScenarioError::invalid(&shown, "scenario", e.to_string()))?;
-    }
-    let joints: Vec<String> = robot.model.joint_names().map(str::to_owned).collect();
+    let joints = sweep.prepare()?;
     let runs_dir = out.join("runs");
     std::fs::create_dir_all(&runs_dir).map_err(|e| ScenarioError::output(&runs_dir, e))?;
-    let total = runs.len();
-    let pending: Vec<&SweepRun> = runs
-        .iter()
-        .filter(|r| !runs_dir.join(format!("{}.json", r.id)).is_file())
-        .collect();
+    let total = sweep.len();
+    let pending = pending_runs(sweep, out);
     let skipped = total - pending.len();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(skipped);
@@ -605,18 +672,14 @@ pub fn run_sweep(
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(run) = pending.get(i) else { break };
                 let record = run_one(sweep, run, &joints, &runs_dir, stop);
-                if record.status == RunStatus::Interrupted.as_str() {
+                match write_record(out, &record) {
                     // stopped in flight: not recorded, run again next time
-                    break;
-                }
-                let path = runs_dir.join(format!("{}.json", run.id));
-                let text = serde_json::to_string_pretty(&record).unwrap_or_default();
-                if let Err(e) = crate::atomic::write_atomically(&path, |w| {
-                    std::io::Write::write_all(w, text.as_bytes())
-                }) {
-                    *failure.lock().unwrap_or_else(PoisonError::into_inner) =
-                        Some(ScenarioError::output(&path, e));
-                    break;
+                    Ok(None) => break,
+                    Ok(Some(_)) => {}
+                    Err(e) => {
+                        *failure.lock().unwrap_or_else(PoisonError::into_inner) = Some(e);
+                        break;
+                    }
                 }
                 ran.fetch_add(1, Ordering::Relaxed);
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
@@ -626,10 +689,32 @@ pub fn run_sweep(
     if let Some(e) = failure.into_inner().unwrap_or_else(PoisonError::into_inner) {
         return Err(e);
     }
-    // every finished run of this sweep, from its file
+    let mut report = finish_sweep(sweep, out, &joints)?;
+    report.skipped = skipped;
+    report.ran = ran.into_inner();
+    report.interrupted = stopped();
+    Ok(report)
+}
+
+/// Writes `out/results.csv`, `out/sweep.json` and the figures from every
+/// record of `sweep` found in `out/runs/`, whoever ran them. The report's
+/// `skipped` and `ran` are 0 and `interrupted` false: the caller knows
+/// what it ran.
+///
+/// # Errors
+/// [`ScenarioError::Invalid`] for a record file that does not read (the
+/// message says to remove it), [`ScenarioError::Output`] when an output
+/// cannot be written.
+pub fn finish_sweep(
+    sweep: &Sweep,
+    out: &Path,
+    joints: &[String],
+) -> Result<SweepReport, ScenarioError> {
+    let runs = sweep.runs();
+    let total = runs.len();
     let mut records = Vec::new();
     for r in &runs {
-        let path = runs_dir.join(format!("{}.json", r.id));
+        let path = record_path(out, &r.id);
         if let Ok(text) = std::fs::read_to_string(&path) {
             match serde_json::from_str::<RunRecord>(&text) {
                 Ok(rec) => records.push(rec),
@@ -644,7 +729,7 @@ pub fn run_sweep(
         }
     }
     let mut written = Vec::new();
-    let names = metric_names(&joints);
+    let names = metric_names(joints);
     let keys = sweep.swept_keys();
     let csv_path = out.join("results.csv");
     crate::atomic::write_atomically(&csv_path, |w| {
@@ -660,12 +745,12 @@ pub fn run_sweep(
     })
     .map_err(|e| ScenarioError::output(&json_path, e))?;
     written.push(json_path);
-    written.extend(figures(out, sweep, &joints, &records)?);
+    written.extend(figures(out, sweep, joints, &records)?);
     Ok(SweepReport {
         total,
-        skipped,
-        ran: ran.into_inner(),
-        interrupted: stopped(),
+        skipped: 0,
+        ran: 0,
+        interrupted: false,
         records,
         written,
     })
