@@ -103,6 +103,7 @@ class RunResult:
     error: Optional[str]
     joint_names: list[str]
     files: list[Path]
+    trace_stride: int
     parameters: Optional[dict[str, F64]]
     def to_pandas(self) -> Any: ...
     def column(self, name: str, joint: Union[str, int]) -> F64: ...

@@ -73,8 +73,8 @@ impl PyRobot {
         self.robot.model.joint_names().map(str::to_owned).collect()
     }
 
-    /// Per joint: stiffness K, gear ratio N, motor inertia J, motor damping
-    /// B (a dict of arrays).
+    /// Per joint: stiffness K (inf for a rigid joint), gear ratio N, motor
+    /// inertia J, motor damping B (a dict of arrays).
     #[getter]
     fn transmission<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);

@@ -174,8 +174,10 @@ impl PyScenario {
     /// summary as a dict).
     ///
     /// - `out`: also write the run folder there, as `flexjoint run --out`
-    ///   does (trace.csv, summary.json, figures, manifest.json); written
-    ///   whatever the run's outcome.
+    ///   does (trace.csv, summary.json, figures, manifest.json; streamed
+    ///   while the loop runs), whatever the run's outcome. The result then
+    ///   holds every `trace_stride`-th sample (1 up to 20 000 control
+    ///   periods; trace.csv has them all).
     /// - `controller`: a Python object with `compute(t, estimate,
     ///   reference) -> tau` (and optionally `reset()`) used instead of the
     ///   scenario's controller, against the Rust plant, sensors, observer
@@ -206,6 +208,8 @@ impl PyScenario {
         }
         let stop = AtomicBool::new(false);
         let interrupted: RefCell<Option<PyErr>> = RefCell::new(None);
+        let shown = self.shown();
+        let mut files = Vec::new();
         let output = {
             let mut progress = |_f: f64| {
                 // Ctrl-C reaches Python only when Python runs: look for it
@@ -215,15 +219,24 @@ impl PyScenario {
                     stop.store(true, Ordering::Relaxed);
                 }
             };
-            flexjoint_scenario::run_until(&mut built, &mut progress, Some(&stop))
-                .map_err(|e| scenario_err(&e))?
+            match &out {
+                // the run folder of `flexjoint run`, streamed the same way
+                Some(dir) => {
+                    let f = flexjoint_scenario::run_to_folder(
+                        &mut built,
+                        dir,
+                        &shown,
+                        &mut progress,
+                        Some(&stop),
+                    )
+                    .map_err(|e| scenario_err(&e))?;
+                    files = f.paths;
+                    f.output
+                }
+                None => flexjoint_scenario::run_until(&mut built, &mut progress, Some(&stop))
+                    .map_err(|e| scenario_err(&e))?,
+            }
         };
-        let shown = self.shown();
-        let mut files = Vec::new();
-        if let Some(dir) = &out {
-            files = flexjoint_scenario::write_outputs(dir, &built, &output, &shown)
-                .map_err(|e| scenario_err(&e))?;
-        }
         let summary = flexjoint_scenario::summary(&built, &output, &shown);
         if let Some(e) = raised.borrow_mut().take() {
             return Err(e);
@@ -355,6 +368,9 @@ pub struct PyRunResult {
     joint_names: Vec<String>,
     /// The files written (with `out=`), manifest last.
     files: Vec<PathBuf>,
+    /// 1 when `trace` holds every sample; with `out=` and a run longer
+    /// than 20 000 periods, every `trace_stride`-th one (and the last).
+    trace_stride: usize,
     /// When the controller adapts: its estimates over time, a dict with
     /// `t` (rows) and `values` (`rows × parameters`); else `None`.
     parameters: Py<PyAny>,
@@ -406,6 +422,7 @@ impl PyRunResult {
             error: output.error.as_ref().map(ToString::to_string),
             joint_names: tr.joint_names().to_vec(),
             files,
+            trace_stride: output.trace_stride,
             parameters,
         })
     }
