@@ -133,3 +133,14 @@ def test_ray_command_line(sweep_file, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     assert "(ray)" in p.stdout and "6 completed" in p.stdout
+
+
+def test_a_failing_run_is_a_record_and_the_sweep_goes_on(sweep_file, tmp_path):
+    text = sweep_file.read_text().replace("duration = 0.6", "duration = 2.0")
+    f = tmp_path / "div.toml"
+    f.write_text(text.replace('[grid]\n', '[grid]\n"bounds.max_abs_q" = [0.2, 2.0]\n'))
+    report = fj.sweep(f, tmp_path / "o", jobs=2)
+    assert report["total"] == 12 and report["diverged"] == 6 and report["completed"] == 6
+    diverged = [r for r in rows(tmp_path / "o") if r["status"] == "diverged"]
+    assert all(r["bounds.max_abs_q"] == "0.2" for r in diverged)
+    assert all("diverged at t =" in r["message"] for r in diverged)
