@@ -10,13 +10,37 @@ pub(crate) use flexjoint_model::linalg::{
 /// square-root-free factorisation `A = L D Lᵀ` (Golub & Van Loan, §4.1):
 /// `a` is overwritten by `L` (strict lower triangle) and `D` (diagonal),
 /// `b` by `x`. Returns `false` when a pivot is not positive.
+///
+/// Systems of up to six unknowns run a copy of the loops compiled for their
+/// size (unrolled, without bounds checks); the arithmetic, and so every
+/// digit of the result, is that of the general loops.
 pub(crate) fn ldlt_solve_in_place(a: &mut DMatrix<f64>, b: &mut DVector<f64>) -> bool {
     let n = a.nrows();
     if a.ncols() != n || b.len() != n {
         return false;
     }
-    let l = a.as_mut_slice();
-    let x = b.as_mut_slice();
+    let (l, x) = (a.as_mut_slice(), b.as_mut_slice());
+    match n {
+        1 => ldlt_fixed::<1>(l, x),
+        2 => ldlt_fixed::<2>(l, x),
+        3 => ldlt_fixed::<3>(l, x),
+        4 => ldlt_fixed::<4>(l, x),
+        5 => ldlt_fixed::<5>(l, x),
+        6 => ldlt_fixed::<6>(l, x),
+        _ => ldlt_kernel(l, x, n),
+    }
+}
+
+/// [`ldlt_kernel`] for `N` unknowns known when compiled.
+fn ldlt_fixed<const N: usize>(l: &mut [f64], x: &mut [f64]) -> bool {
+    ldlt_kernel(&mut l[..N * N], &mut x[..N], N)
+}
+
+/// The factorisation and the substitutions of [`ldlt_solve_in_place`] on
+/// the column-major `n × n` storage `l` (element `(i, j)` at `i + j n`)
+/// and the right-hand side `x`.
+#[inline(always)]
+fn ldlt_kernel(l: &mut [f64], x: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let mut d = l[j + j * n];
         for k in 0..j {
@@ -111,6 +135,23 @@ mod tests {
         assert!((&out - (&a * &b) * 2.0).norm() < 1e-12);
         matmul_nt_into(&mut out, &a, &b);
         assert!((&out - &a * b.transpose()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn fixed_size_solves_equal_the_general_loops_bit_for_bit() {
+        for n in 1..=7 {
+            // A = B Bᵀ + n 1 with an irregular B, and an irregular b
+            let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.37 - 0.61);
+            let a = &b * b.transpose() + DMatrix::identity(n, n) * n as f64;
+            let rhs = DVector::from_fn(n, |i, _| (i as f64 * 1.3).sin() + 0.2);
+            let (mut a1, mut x1) = (a.clone(), rhs.clone());
+            assert!(ldlt_solve_in_place(&mut a1, &mut x1));
+            let (mut a2, mut x2) = (a.clone(), rhs.clone());
+            assert!(ldlt_kernel(a2.as_mut_slice(), x2.as_mut_slice(), n));
+            assert_eq!(a1, a2, "n = {n}");
+            assert_eq!(x1, x2, "n = {n}");
+            assert!((&a * &x1 - &rhs).norm() < 1e-12, "n = {n}");
+        }
     }
 
     #[test]
