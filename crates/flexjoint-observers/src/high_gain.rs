@@ -76,6 +76,8 @@ pub(crate) struct HighGainCore {
     rhs: DVector<f64>,
     pub(crate) reflected: Vec<f64>,
     motor_pred: Vec<f64>,
+    /// `(F̂(x̂₂), F̂'(x̂₂))` per joint, scratch of [`HighGainCore::step`].
+    friction: Vec<(f64, f64)>,
 }
 
 impl HighGainCore {
@@ -92,6 +94,7 @@ impl HighGainCore {
             rhs: DVector::zeros(n),
             reflected: vec![0.0; n],
             motor_pred: vec![0.0; n],
+            friction: vec![(0.0, 0.0); n],
         }
     }
 
@@ -129,45 +132,56 @@ impl HighGainCore {
         tau: &DVector<f64>,
         h: f64,
         extended: bool,
-        mut delta: Option<&mut [f64]>,
+        delta: Option<&mut [f64]>,
     ) {
         if mass_matrix_and_bias(&self.robot.model, &mut self.data, &self.est.q, &self.est.qd)
             .is_err()
         {
             return;
         }
-        let n = self.robot.joints.len();
-        self.a.copy_from(self.data.mass_matrix());
-        // plain slices in the per-joint loops (the matrix column-major)
-        let bias = self.data.tau().as_slice();
-        let a = self.a.as_mut_slice();
-        let rhs = self.rhs.as_mut_slice();
-        let tau = tau.as_slice();
+        let joints = self.robot.joints.as_slice();
+        let n = joints.len();
+        // Every per-joint slice is cut to n once, so that the loops below
+        // index them without bounds checks.
         let est = &mut self.est;
+        // friction first, in a pass of its own: the library calls of `exp`
+        // then keep no other values of the prediction live across them
+        let friction = &mut self.friction[..n];
+        for ((fs, jp), &v) in friction.iter_mut().zip(joints).zip(&est.qd.as_slice()[..n]) {
+            *fs = force_and_slope(&jp.friction, v);
+        }
+        let a = &mut self.a.as_mut_slice()[..n * n];
+        a.copy_from_slice(self.data.mass_matrix().as_slice());
+        // plain slices in the per-joint loops (the matrix column-major)
+        let bias = &self.data.tau().as_slice()[..n];
+        let rhs = &mut self.rhs.as_mut_slice()[..n];
+        let tau = &tau.as_slice()[..n];
+        let motor_pred = &mut self.motor_pred[..n];
+        let reflected = &mut self.reflected[..n];
+        let mut delta = delta.map(|d| &mut d[..n]);
         {
             let (q, qd, theta, thetad, sigma) = (
-                est.q.as_slice(),
-                est.qd.as_slice(),
-                est.theta.as_slice(),
-                est.thetad.as_slice(),
-                est.sigma.as_slice(),
+                &est.q.as_slice()[..n],
+                &est.qd.as_slice()[..n],
+                &est.theta.as_slice()[..n],
+                &est.thetad.as_slice()[..n],
+                &est.sigma.as_slice()[..n],
             );
             // prediction of the velocities
-            for (i, jp) in self.robot.joints.iter().enumerate() {
+            for (i, jp) in joints.iter().enumerate() {
                 let v = qd[i];
-                let (f, slope) = force_and_slope(&jp.friction, v);
+                let (f, slope) = friction[i];
                 let mut r = -bias[i] - f;
                 let mut d = slope.max(0.0);
                 let ii = i + i * n;
                 if jp.is_elastic() {
                     let tk = jp.spring(q[i], theta[i]);
                     r += tk;
-                    self.motor_pred[i] =
-                        jp.motor_velocity_step(thetad[i], tau[i] + sigma[i], tk, h);
-                    self.reflected[i] = jp.motor_inertia;
+                    motor_pred[i] = jp.motor_velocity_step(thetad[i], tau[i] + sigma[i], tk, h);
+                    reflected[i] = jp.motor_inertia;
                 } else {
                     a[ii] += jp.reflected_inertia();
-                    self.reflected[i] = a[ii] / jp.gear_ratio;
+                    reflected[i] = a[ii] / jp.gear_ratio;
                     r += jp.link_side_torque(tau[i] + sigma[i]);
                     d += jp.reflected_damping();
                     // the damping is implicit: its explicit part is −D v, added back below
@@ -185,43 +199,44 @@ impl HighGainCore {
         if !ldlt_solve_in_place(&mut self.a, &mut self.rhs) {
             return;
         }
-        let rhs = self.rhs.as_slice();
-        let (yq, ytheta) = (y.q.as_slice(), y.theta.as_slice());
+        let rhs = &self.rhs.as_slice()[..n];
+        let (yq, ytheta) = (&y.q.as_slice()[..n], &y.theta.as_slice()[..n]);
         let (q, qd, theta, thetad, sigma) = (
-            est.q.as_mut_slice(),
-            est.qd.as_mut_slice(),
-            est.theta.as_mut_slice(),
-            est.thetad.as_mut_slice(),
-            est.sigma.as_mut_slice(),
+            &mut est.q.as_mut_slice()[..n],
+            &mut est.qd.as_mut_slice()[..n],
+            &mut est.theta.as_mut_slice()[..n],
+            &mut est.thetad.as_mut_slice()[..n],
+            &mut est.sigma.as_mut_slice()[..n],
         );
+        let (link, motor) = (&self.link[..n], &self.motor[..n]);
         // prediction of the positions with the new velocities, then the
         // correction with the innovation of the predicted positions
-        for (i, jp) in self.robot.joints.iter().enumerate() {
+        for (i, jp) in joints.iter().enumerate() {
             let qd_pred = match delta.as_deref() {
                 Some(dl) => qd[i] + h * dl[i] + rhs[i],
                 None => qd[i] + rhs[i],
             };
             let q_pred = q[i] + h * qd_pred;
             let e1 = yq[i] - q_pred;
-            let l = self.link[i];
+            let l = link[i];
             q[i] = q_pred + h * l.c1 * e1;
             qd[i] = qd_pred + h * l.c2 * e1;
             if jp.is_elastic() {
                 if let Some(dl) = delta.as_deref_mut() {
                     dl[i] += h * l.c3 * e1;
                 }
-                let thd_pred = self.motor_pred[i];
+                let thd_pred = motor_pred[i];
                 let th_pred = theta[i] + h * thd_pred;
                 let e3 = ytheta[i] - th_pred;
-                let c = self.motor[i];
+                let c = motor[i];
                 theta[i] = th_pred + h * c.c1 * e3;
                 thetad[i] = thd_pred + h * c.c2 * e3;
                 if extended {
-                    sigma[i] += h * c.c3 * self.reflected[i] * e3;
+                    sigma[i] += h * c.c3 * reflected[i] * e3;
                 }
             } else {
                 if extended {
-                    sigma[i] += h * l.c3 * self.reflected[i] * e1;
+                    sigma[i] += h * l.c3 * reflected[i] * e1;
                 }
                 theta[i] = jp.motor_side(q[i]);
                 thetad[i] = jp.motor_side(qd[i]);
