@@ -81,6 +81,48 @@ pub fn mass_matrix_and_bias(
     v: &DVector<f64>,
 ) -> Result<(), ModelError> {
     crate::rnea::bias_forces_and_composites(model, data, q, v)?;
-    mass_matrix_from_composites(model, data);
     Ok(())
+}
+
+/// The backward pass of [`mass_matrix_and_bias`], leaves first: `τ_i =
+/// S_iᵀ f_i` with the forces accumulated from the leaves (`f_λ += f_i`),
+/// the composite inertias `I^c_λ += I^c_i` and, as soon as `I^c_i` is
+/// complete (every descendant of body `i` comes after it), row and column
+/// `i` of the mass matrix: `M_ij = M_ji = S_j · (I^c_i S_i)` for `j = i`
+/// and the ancestors `j` of `i`, zero for the other `j < i` (Featherstone
+/// 2008, §6.2). One pass instead of the backward pass of the RNEA and
+/// [`mass_matrix_from_composites`], with the same arithmetic.
+#[inline(always)]
+pub(crate) fn backward_with_mass_matrix(model: &Model, data: &mut Data) {
+    let n = model.dof();
+    let cache = model.cache();
+    if data.mass_matrix.shape() != (n, n) {
+        // sized on first use (the articulated-body algorithm never needs it)
+        data.mass_matrix = nalgebra::DMatrix::zeros(n, n);
+    }
+    let m = data.mass_matrix.as_mut_slice();
+    let tau = data.tau.as_mut_slice();
+    for (i, c) in cache.iter().enumerate().rev() {
+        let (done, rest) = data.bodies.split_at_mut(i);
+        let b = &mut rest[0];
+        tau[i] = b.s.dot(&b.f);
+        let f = b.composite.mul_motion(&b.s);
+        m[i + n * i] = b.s.dot(&f);
+        let mut ancestor = c.parent;
+        for (j, bj) in done.iter().enumerate().rev() {
+            let mij = if j == ancestor {
+                ancestor = cache[j].parent;
+                bj.s.dot(&f)
+            } else {
+                0.0
+            };
+            // column-major n × n
+            m[i + n * j] = mij;
+            m[j + n * i] = mij;
+        }
+        if let Some(p) = done.get_mut(c.parent) {
+            p.f = p.f.add(&b.f);
+            p.composite = p.composite.add(&b.composite);
+        }
+    }
 }

@@ -48,14 +48,15 @@ pub fn rnea<'a>(
     for (c, b) in model.cache().iter().zip(&mut data.bodies) {
         b.f = body_force(c, b);
     }
-    backward::<false>(model, data);
+    backward(model, data);
     Ok(&data.tau)
 }
 
-/// `C(q, q̇) q̇ + G(q)` into `data.tau` (RNEA with `q̈ = 0`) and the
-/// composite inertias `I^c_i` into the bodies' `composite` (accumulated in
-/// the backward pass of the forces), for
-/// [`mass_matrix_and_bias`](crate::mass_matrix_and_bias).
+/// `C(q, q̇) q̇ + G(q)` into `data.tau` (RNEA with `q̈ = 0`), the
+/// composite inertias `I^c_i` into the bodies' `composite` and the mass
+/// matrix into `data.mass_matrix` (both in the backward pass of the forces,
+/// [`backward_with_mass_matrix`](crate::crba::backward_with_mass_matrix)),
+/// for [`mass_matrix_and_bias`](crate::mass_matrix_and_bias).
 pub(crate) fn bias_forces_and_composites(
     model: &Model,
     data: &mut Data,
@@ -79,7 +80,7 @@ pub(crate) fn bias_forces_and_composites(
         let n_c = mul3(&icw, &b.a.w) + b.v.w.cross(&mul3(&icw, &b.v.w));
         b.f = force_from_com(c.mass, &cw, &b.v, &b.a, &n_c);
     }
-    backward::<true>(model, data);
+    crate::crba::backward_with_mass_matrix(model, data);
     Ok(())
 }
 
@@ -146,19 +147,15 @@ pub(crate) fn force_from_com(
     }
 }
 
-/// `τ_i = S_iᵀ f_i` with the forces accumulated from the leaves (and, if
-/// `COMPOSITE`, the composite inertias `I^c_λ += I^c_i` in the same pass).
+/// `τ_i = S_iᵀ f_i` with the forces accumulated from the leaves.
 #[inline(always)]
-fn backward<const COMPOSITE: bool>(model: &Model, data: &mut Data) {
+fn backward(model: &Model, data: &mut Data) {
     let tau = data.tau.as_mut_slice();
     for (i, c) in model.cache().iter().enumerate().rev() {
         let (b, parent) = body_and_parent_mut(&mut data.bodies, i, c.parent);
         tau[i] = b.s.dot(&b.f);
         if let Some(p) = parent {
             p.f = p.f.add(&b.f);
-            if COMPOSITE {
-                p.composite = p.composite.add(&b.composite);
-            }
         }
     }
 }
@@ -188,7 +185,7 @@ pub fn gravity<'a>(
             f: up * c.mass,
         };
     }
-    backward::<false>(model, data);
+    backward(model, data);
     data.gravity.copy_from(&data.tau);
     Ok(&data.gravity)
 }
