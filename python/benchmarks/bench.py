@@ -120,7 +120,9 @@ def ray_overhead(address, tmp):
     try:
         task = ray.remote(num_cpus=1)(_sweep._run_batch)
         path, out = str(SWEEP), str(tmp / "ray")
-        ray.get(task.remote(path, [], out))  # warm the workers
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        # warm every worker process (the first task of a worker imports the package)
+        ray.get([task.remote(path, [], out) for _ in range(4 * cpus)])
         n = 50
         t0 = time.perf_counter()
         for _ in range(n):
@@ -130,11 +132,19 @@ def ray_overhead(address, tmp):
         t0 = time.perf_counter()
         ray.get([task.remote(path, [], out) for _ in range(m)])
         par = (time.perf_counter() - t0) / m
-        cpus = int(ray.cluster_resources().get("CPU", 1))
+        # one real run per task, against the same run in this process
+        one = [0]
+        t0 = time.perf_counter()
+        fj._flexjoint.Sweep.from_file(path).run_batch(one, out)
+        local = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ray.get(task.remote(path, one, out))
+        remote = time.perf_counter() - t0
     finally:
         ray.shutdown()
     row(f"Ray task with an empty batch, round trip, sequential ({n})", f"{seq*1e3:.2f} ms per task")
     row(f"Ray, {m} such tasks in parallel on {cpus} CPUs", f"{par*1e3:.2f} ms per task")
+    row("one 20 s run: in this process / as one Ray task", f"{local*1e3:.1f} / {remote*1e3:.1f} ms")
 
 
 def main():

@@ -125,8 +125,12 @@ impl PySweep {
                 )));
             }
         }
+        if indices.is_empty() {
+            return Ok(Vec::new());
+        }
+        // the driver prepared the sweep: a task needs only the metric names
         let joints = py
-            .detach(|| self.sweep.prepare())
+            .detach(|| self.sweep.joint_names())
             .map_err(|e| scenario_err(&e))?;
         Ok(py.detach(|| {
             indices
@@ -153,7 +157,7 @@ impl PySweep {
     /// `out` and returns the aggregates (sweep.json) as a dict.
     fn finish<'py>(&self, py: Python<'py>, out: PathBuf) -> PyResult<Bound<'py, PyAny>> {
         let joints = py
-            .detach(|| self.sweep.prepare())
+            .detach(|| self.sweep.joint_names())
             .map_err(|e| scenario_err(&e))?;
         let report = py
             .detach(|| flexjoint_scenario::finish_sweep(&self.sweep, &out, &joints))

@@ -551,6 +551,26 @@ impl Sweep {
     /// [`ScenarioError`] naming the sweep file.
     pub fn prepare(&self) -> Result<Vec<String>, ScenarioError> {
         let shown = self.file.display().to_string();
+        let joints = self.joint_names()?;
+        if let Some(first) = self.runs().first() {
+            let scenario_shown = self.scenario.display().to_string();
+            Scenario::from_file(&self.scenario, &first.overrides)
+                .and_then(|(s, dir)| build(s, &dir, &scenario_shown))
+                .map_err(|e| ScenarioError::invalid(&shown, "scenario", e.to_string()))?;
+        }
+        Ok(joints)
+    }
+
+    /// The joint names of the base scenario's robot (which name the
+    /// metrics, [`metric_names`]), without the checks of
+    /// [`Sweep::prepare`]: what an executor that runs records of an
+    /// already prepared sweep needs.
+    ///
+    /// # Errors
+    /// [`ScenarioError`] naming the sweep file when the base scenario with
+    /// the fixed overrides or its robot does not read.
+    pub fn joint_names(&self) -> Result<Vec<String>, ScenarioError> {
+        let shown = self.file.display().to_string();
         let fixed: Vec<String> = self
             .set
             .iter()
@@ -559,12 +579,6 @@ impl Sweep {
         let (base, base_dir) = Scenario::from_file(&self.scenario, &fixed)
             .map_err(|e| ScenarioError::invalid(&shown, "scenario", e.to_string()))?;
         let robot = flexjoint_model::Robot::from_file(base_dir.join(&base.robot))?;
-        if let Some(first) = self.runs().first() {
-            let scenario_shown = self.scenario.display().to_string();
-            Scenario::from_file(&self.scenario, &first.overrides)
-                .and_then(|(s, dir)| build(s, &dir, &scenario_shown))
-                .map_err(|e| ScenarioError::invalid(&shown, "scenario", e.to_string()))?;
-        }
         Ok(robot.model.joint_names().map(str::to_owned).collect())
     }
 
