@@ -104,9 +104,13 @@ class RunResult:
     joint_names: list[str]
     files: list[Path]
     trace_stride: int
+    run_dir: Optional[Path]
+    scenario: Path
+    overrides: list[str]
     parameters: Optional[dict[str, F64]]
     def to_pandas(self) -> Any: ...
     def column(self, name: str, joint: Union[str, int]) -> F64: ...
+    def to_rerun(self, path: Path) -> int: ...
     def __len__(self) -> int: ...
 
 class Plant:

@@ -111,3 +111,19 @@ def test_identify_writes_and_returns_the_report(root, tmp_path):
     report = fj.identify(scenario, tmp_path / "id", overrides={"identification.periods": 2})
     assert (tmp_path / "id" / "identified-model.toml").is_file()
     assert isinstance(report, dict) and report
+
+
+def test_to_rerun_needs_the_run_folder_and_the_feature(closed_loop, tmp_path):
+    s = fj.Scenario.from_file(closed_loop, overrides=SHORT)
+    with pytest.raises(fj.InputError, match="run with out=DIR"):
+        s.run().to_rerun(tmp_path / "x.rrd")
+    r = s.run(out=tmp_path / "run")
+    assert r.run_dir == tmp_path / "run" and r.scenario == closed_loop
+    try:
+        samples = r.to_rerun(tmp_path / "x.rrd")
+    except fj.FlexjointError as e:
+        # the default wheel: one line saying how to get the feature
+        assert "--features rerun" in str(e) and "\n" not in str(e)
+        assert not (tmp_path / "x.rrd").exists()
+    else:
+        assert samples == len(r) and (tmp_path / "x.rrd").stat().st_size > 0

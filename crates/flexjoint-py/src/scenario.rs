@@ -244,7 +244,14 @@ impl PyScenario {
         if let Some(e) = interrupted.into_inner() {
             return Err(e);
         }
-        let result = PyRunResult::new(py, &built, &output, &summary, files)?;
+        let result = PyRunResult::new(
+            py,
+            &built,
+            &output,
+            &summary,
+            files,
+            (&self.path, &self.overrides, out.as_deref()),
+        )?;
         match &output.error {
             Some(
                 err @ SimError::Diverged {
@@ -371,6 +378,12 @@ pub struct PyRunResult {
     /// 1 when `trace` holds every sample; with `out=` and a run longer
     /// than 20 000 periods, every `trace_stride`-th one (and the last).
     trace_stride: usize,
+    /// The run folder (with `out=`), else `None`.
+    run_dir: Option<PathBuf>,
+    /// The scenario file of the run.
+    scenario: PathBuf,
+    /// Its overrides (`key=value`).
+    overrides: Vec<String>,
     /// When the controller adapts: its estimates over time, a dict with
     /// `t` (rows) and `values` (`rows × parameters`); else `None`.
     parameters: Py<PyAny>,
@@ -383,6 +396,7 @@ impl PyRunResult {
         output: &RunOutput,
         summary: &serde_json::Value,
         files: Vec<PathBuf>,
+        source: (&Path, &[String], Option<&Path>),
     ) -> PyResult<Self> {
         let tr: &Trace = &output.trace;
         let trace = PyDict::new(py);
@@ -423,6 +437,9 @@ impl PyRunResult {
             joint_names: tr.joint_names().to_vec(),
             files,
             trace_stride: output.trace_stride,
+            run_dir: source.2.map(Path::to_path_buf),
+            scenario: source.0.to_path_buf(),
+            overrides: source.1.to_vec(),
             parameters,
         })
     }
@@ -493,6 +510,40 @@ impl PyRunResult {
             ))
         })?;
         arr.get_item((pyo3::types::PySlice::full(py), j))
+    }
+
+    /// Writes a Rerun recording of the run to the .rrd file `path`
+    /// (docs/viewing.md: the robot's links from forward kinematics, the
+    /// reference and estimated poses, port, tissue and contact force, and
+    /// the scalar plots). Needs the run folder (`run(out=…)`) and a package
+    /// built with the `rerun` feature; returns the number of samples
+    /// logged.
+    fn to_rerun(&self, path: PathBuf) -> PyResult<usize> {
+        let Some(dir) = &self.run_dir else {
+            return Err(InputError::new_err(
+                "RunResult.to_rerun: the recording is made from the run folder: run with out=DIR",
+            ));
+        };
+        if !flexjoint_rerun::AVAILABLE {
+            return Err(FlexjointError::new_err(
+                "this flexjoint Python package was built without Rerun support; reinstall it \
+                 with MATURIN_PEP517_ARGS=\"--features rerun\" pip install ./python \
+                 (docs/viewing.md)",
+            ));
+        }
+        flexjoint_rerun::write_run_folder(
+            dir,
+            Some(&self.scenario),
+            &self.overrides,
+            &flexjoint_rerun::Sink::File(path),
+        )
+        .map(|s| s.samples)
+        .map_err(|e| match e {
+            flexjoint_rerun::Error::Input(_) | flexjoint_rerun::Error::Write { .. } => {
+                InputError::new_err(e.to_string())
+            }
+            other => FlexjointError::new_err(other.to_string()),
+        })
     }
 
     /// Number of samples.
