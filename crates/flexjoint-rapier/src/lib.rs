@@ -50,7 +50,10 @@ mod plant;
 
 pub use environment::{ContactReading, EnvironmentConfig, PortConfig, TissueConfig};
 pub use geometry::{link_colliders, link_colliders_with, urdf_path, LinkCollider};
-pub use mesh::{mesh_shape, resolve_uri, MeshCollision, MeshOptions, MAX_MESH_FILE_BYTES};
+pub use mesh::{
+    mesh_shape, read_triangle_mesh, resolve_uri, MeshCollision, MeshOptions, TriangleMesh,
+    MAX_MESH_FILE_BYTES,
+};
 pub use plant::{ContactProbe, RapierConfig, RapierPlant};
 
 /// Errors of building a rapier plant.

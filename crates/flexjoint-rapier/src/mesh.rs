@@ -213,8 +213,19 @@ fn join_paths(p: &[PathBuf]) -> String {
         .into_owned()
 }
 
-/// The parry shape of the mesh file at `path`, scaled by `scale` per axis
-/// (in the mesh's frame), as a convex hull or a triangle mesh.
+/// A triangle mesh as read from a file: vertices in the mesh's frame,
+/// scaled, and triangles as indices into them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriangleMesh {
+    /// Vertex positions, m.
+    pub vertices: Vec<[f64; 3]>,
+    /// Vertex indices of each triangle.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Reads the mesh file at `path`, scaled by `scale` per axis (in the
+/// mesh's frame), as one triangle mesh: for collisions
+/// ([`mesh_shape`]) and for drawing (the Rerun recordings).
 ///
 /// The file is read whole (a regular file of at most
 /// [`MAX_MESH_FILE_BYTES`]) and parsed by mesh-loader: STL (binary and
@@ -224,15 +235,10 @@ fn join_paths(p: &[PathBuf]) -> String {
 /// (and, for STL, the content).
 ///
 /// # Errors
-/// One line (without the link, which the caller adds): a scale that is
-/// not finite and non-zero, a missing or unreadable file, an unsupported
-/// format, a file without triangles, or vertices that do not span a
-/// volume (a convex hull needs three dimensions).
-pub fn mesh_shape(
-    path: &Path,
-    scale: [f64; 3],
-    collision: MeshCollision,
-) -> Result<SharedShape, String> {
+/// One line naming the file: a scale that is not finite and non-zero, a
+/// missing or unreadable file, an unsupported format, a non-finite vertex,
+/// a face referring to a missing vertex, or a file without triangles.
+pub fn read_triangle_mesh(path: &Path, scale: [f64; 3]) -> Result<TriangleMesh, String> {
     if !scale.iter().all(|s| s.is_finite() && *s != 0.0) {
         return Err(format!(
             "scale {} {} {} must be finite and non-zero",
@@ -265,11 +271,13 @@ pub fn mesh_shape(
     let scene = loader
         .load_from_slice_with_reader(&bytes, path, |_| Ok(Vec::new()))
         .map_err(|e| format!("{shown}: not a readable mesh: {}", one_line(&e.to_string())))?;
-    let mut vertices: Vec<Vector> = Vec::new();
-    let mut indices: Vec<[u32; 3]> = Vec::new();
+    let mut mesh = TriangleMesh {
+        vertices: Vec::new(),
+        triangles: Vec::new(),
+    };
     for m in &scene.meshes {
-        let base =
-            u32::try_from(vertices.len()).map_err(|_| format!("{shown}: too many vertices"))?;
+        let base = u32::try_from(mesh.vertices.len())
+            .map_err(|_| format!("{shown}: too many vertices"))?;
         for v in &m.vertices {
             let p = [
                 f64::from(v[0]) * scale[0],
@@ -279,19 +287,41 @@ pub fn mesh_shape(
             if !p.iter().all(|x| x.is_finite()) {
                 return Err(format!("{shown}: a vertex is not finite"));
             }
-            vertices.push(Vector::new(p[0], p[1], p[2]));
+            mesh.vertices.push(p);
         }
         for f in &m.faces {
             let n = u32::try_from(m.vertices.len()).unwrap_or(u32::MAX);
             if f.iter().any(|i| *i >= n) {
                 return Err(format!("{shown}: a face refers to a missing vertex"));
             }
-            indices.push([f[0] + base, f[1] + base, f[2] + base]);
+            mesh.triangles.push([f[0] + base, f[1] + base, f[2] + base]);
         }
     }
-    if indices.is_empty() {
+    if mesh.triangles.is_empty() {
         return Err(format!("{shown}: the mesh has no triangles"));
     }
+    Ok(mesh)
+}
+
+/// The parry shape of the mesh file at `path` ([`read_triangle_mesh`]),
+/// scaled by `scale` per axis, as a convex hull or a triangle mesh.
+///
+/// # Errors
+/// One line (without the link, which the caller adds): the errors of
+/// [`read_triangle_mesh`], or vertices that do not span a volume (a convex
+/// hull needs three dimensions).
+pub fn mesh_shape(
+    path: &Path,
+    scale: [f64; 3],
+    collision: MeshCollision,
+) -> Result<SharedShape, String> {
+    let mesh = read_triangle_mesh(path, scale)?;
+    let shown = path.display();
+    let vertices: Vec<Vector> = mesh
+        .vertices
+        .iter()
+        .map(|p| Vector::new(p[0], p[1], p[2]))
+        .collect();
     if !spans_a_volume(&vertices) {
         return Err(format!(
             "{shown}: the vertices are coplanar or collinear (a collision mesh must enclose a volume)"
@@ -300,7 +330,7 @@ pub fn mesh_shape(
     match collision {
         MeshCollision::ConvexHull => SharedShape::convex_hull(&vertices)
             .ok_or_else(|| format!("{shown}: no convex hull of the vertices")),
-        MeshCollision::TriMesh => SharedShape::trimesh(vertices, indices)
+        MeshCollision::TriMesh => SharedShape::trimesh(vertices, mesh.triangles)
             .map_err(|e| format!("{shown}: not a valid triangle mesh: {e:?}")),
     }
 }

@@ -412,64 +412,20 @@ fn shape_of(
     })
 }
 
-/// Reads an STL, OBJ or COLLADA file (at most
-/// [`flexjoint_rapier::MAX_MESH_FILE_BYTES`]) into one triangle mesh,
-/// scaled per axis.
+/// Reads an STL, OBJ or COLLADA file into one triangle mesh, scaled per
+/// axis ([`flexjoint_rapier::read_triangle_mesh`], the reader of the
+/// collision meshes), in the single precision of the viewer.
 fn read_mesh(path: &Path, scale: [f64; 3]) -> Result<Shape, String> {
-    if !scale.iter().all(|s| s.is_finite() && *s != 0.0) {
-        return Err(format!(
-            "scale {} {} {} must be finite and non-zero",
-            scale[0], scale[1], scale[2]
-        ));
-    }
-    let shown = path.display();
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
-    if meta.len() > flexjoint_rapier::MAX_MESH_FILE_BYTES {
-        return Err(format!(
-            "cannot read {shown}: {} bytes, too large",
-            meta.len()
-        ));
-    }
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    if !matches!(ext.as_str(), "stl" | "obj" | "dae") {
-        return Err(format!(
-            "unsupported mesh format '.{ext}' (supported: .stl, .obj, .dae)"
-        ));
-    }
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
-    let scene = mesh_loader::Loader::default()
-        .merge_meshes(true)
-        .load_from_slice_with_reader(&bytes, path, |_| Ok(Vec::new()))
-        .map_err(|e| format!("not a readable mesh: {}", e.to_string().replace('\n', " ")))?;
-    let mut vertices = Vec::new();
-    let mut triangles = Vec::new();
-    for m in &scene.meshes {
-        let base = u32::try_from(vertices.len()).map_err(|_| "too many vertices".to_owned())?;
-        let n = u32::try_from(m.vertices.len()).unwrap_or(u32::MAX);
-        #[allow(clippy::cast_possible_truncation)]
-        vertices.extend(m.vertices.iter().map(|v| {
-            [
-                (f64::from(v[0]) * scale[0]) as f32,
-                (f64::from(v[1]) * scale[1]) as f32,
-                (f64::from(v[2]) * scale[2]) as f32,
-            ]
-        }));
-        for f in &m.faces {
-            if f.iter().any(|i| *i >= n) {
-                return Err("a face refers to a missing vertex".to_owned());
-            }
-            triangles.push([f[0] + base, f[1] + base, f[2] + base]);
-        }
-    }
-    if !vertices.iter().flatten().all(|x| x.is_finite()) {
-        return Err("a vertex is not finite".to_owned());
-    }
+    let mesh = flexjoint_rapier::read_triangle_mesh(path, scale)?;
+    #[allow(clippy::cast_possible_truncation)]
+    let vertices = mesh
+        .vertices
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+        .collect();
     Ok(Shape::Mesh {
         vertices,
-        triangles,
+        triangles: mesh.triangles,
     })
 }
 
