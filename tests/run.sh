@@ -26,6 +26,10 @@ fi
 "$venv/bin/python" -m pip install --quiet "./python[test,ray,plot]"
 "$venv/bin/python" -c "import flexjoint; print('flexjoint', flexjoint.__version__, 'from', flexjoint.__file__)"
 
+# the release CLI, which the tests compare the package with (flexjoint sweep against
+# flexjoint.sweep); the release crates are those maturin just built
+cargo build --release -p flexjoint-cli
+
 echo "==> local Ray cluster on loopback: a head and two workers"
 export PATH="$venv/bin:$PATH"
 export RAY_USAGE_STATS_ENABLED=0
