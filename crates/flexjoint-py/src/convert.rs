@@ -118,18 +118,6 @@ pub fn toml_value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
     )))
 }
 
-/// TOML text of a value as `--set` reads it back (floats keep a decimal
-/// point).
-pub fn toml_text(v: &toml::Value) -> String {
-    match v {
-        toml::Value::Float(x) if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 => {
-            format!("{x:.1}")
-        }
-        toml::Value::Float(x) => format!("{x:?}"),
-        other => other.to_string(),
-    }
-}
-
 /// `{"controller.kp": [..], ...}` as `--set` assignments.
 pub fn overrides(d: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
     let mut out = Vec::new();
@@ -139,7 +127,7 @@ pub fn overrides(d: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<String>> {
                 .extract()
                 .map_err(|_| input("overrides: keys must be strings such as \"controller.kp\""))?;
             let value = toml_value(&v, &key)?;
-            out.push(format!("{key}={}", toml_text(&value)));
+            out.push(format!("{key}={}", flexjoint_scenario::value_text(&value)));
         }
     }
     Ok(out)

@@ -74,8 +74,9 @@ pub use run::{
 pub use stream::{run_streaming, run_to_folder, FolderRun, PLOT_POINTS};
 pub use summary::{ContactMetrics, Metrics, ObserverMetrics, PortMetrics, Stats};
 pub use sweep::{
-    finish_sweep, metric_names, pending_runs, record_path, run_sweep, write_record, Distribution,
-    MetricSummary, RandomKey, RunRecord, Sweep, SweepReport, SweepRun, MAX_SWEEP_RUNS,
+    finish_sweep, metric_names, pending_runs, record_path, run_sweep, value_text, write_record,
+    Distribution, MetricSummary, RandomKey, RunRecord, Sweep, SweepReport, SweepRun,
+    MAX_SWEEP_RUNS,
 };
 pub use trace::{quantity, ContactColumns, Trace, PREALLOCATED_SAMPLES, QUANTITIES};
 

@@ -372,8 +372,11 @@ impl Sweep {
     }
 }
 
-/// A value as `--set` reads it back: TOML, floats with a decimal point.
-fn value_text(v: &toml::Value) -> String {
+/// A value as `--set` reads it back: TOML, floats with a decimal point
+/// (`2.0`, not `2`, which would read back as an integer). The sweep's
+/// overrides and the Python package's are written with it.
+#[must_use]
+pub fn value_text(v: &toml::Value) -> String {
     match v {
         toml::Value::Float(x) if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 => {
             format!("{x:.1}")
